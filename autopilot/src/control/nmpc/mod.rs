@@ -1,0 +1,1 @@
+//! Nonlinear MPC (real-time iterations on the full model).

@@ -1,0 +1,1 @@
+//! Commander, mission and reference path: pure, time passed in.

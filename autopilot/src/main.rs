@@ -1,0 +1,4 @@
+fn main() {
+    eprintln!("autopilot: not wired yet");
+    std::process::exit(2);
+}

@@ -1,0 +1,1 @@
+//! Parameter table and persistence.

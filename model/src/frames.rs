@@ -1,0 +1,119 @@
+//! Frame conversions between the model (world ENU, body FLU, Euler R = Rx Ry Rz) and MAVLink's
+//! conventions (local NED, body FRD, Hamilton quaternion w-first rotating body FRD into NED).
+//!
+//! Only the MAVLink boundaries of the plant and the autopilot call these.
+
+use nalgebra::{Matrix3, Quaternion, Rotation3, UnitQuaternion, Vector3};
+
+/// ENU <-> NED swap (its own inverse): (e, n, u) -> (n, e, -u).
+pub fn enu_to_ned(v: &Vector3<f64>) -> Vector3<f64> {
+    Vector3::new(v[1], v[0], -v[2])
+}
+
+/// NED -> ENU (the same swap).
+pub fn ned_to_enu(v: &Vector3<f64>) -> Vector3<f64> {
+    enu_to_ned(v)
+}
+
+/// FLU <-> FRD body axes (its own inverse): (x, y, z) -> (x, -y, -z).
+pub fn flu_to_frd(v: &Vector3<f64>) -> Vector3<f64> {
+    Vector3::new(v[0], -v[1], -v[2])
+}
+
+/// FRD -> FLU (the same flip).
+pub fn frd_to_flu(v: &Vector3<f64>) -> Vector3<f64> {
+    flu_to_frd(v)
+}
+
+fn t_ned_enu() -> Matrix3<f64> {
+    Matrix3::new(0.0, 1.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, -1.0)
+}
+
+fn t_flu_frd() -> Matrix3<f64> {
+    Matrix3::from_diagonal(&Vector3::new(1.0, -1.0, -1.0))
+}
+
+/// The model's body-FLU-to-world-ENU rotation, R = Rx(roll) Ry(pitch) Rz(yaw).
+pub fn rotation_enu_flu(roll_rad: f64, pitch_rad: f64, yaw_rad: f64) -> Matrix3<f64> {
+    let rx = Rotation3::from_axis_angle(&Vector3::x_axis(), roll_rad);
+    let ry = Rotation3::from_axis_angle(&Vector3::y_axis(), pitch_rad);
+    let rz = Rotation3::from_axis_angle(&Vector3::z_axis(), yaw_rad);
+    (rx * ry * rz).into_inner()
+}
+
+/// The model's Euler angles back from a body-FLU-to-ENU rotation (valid for |pitch| < 90 degrees).
+pub fn euler_from_rotation_enu_flu(r: &Matrix3<f64>) -> Vector3<f64> {
+    let pitch = r[(0, 2)].clamp(-1.0, 1.0).asin();
+    let roll = (-r[(1, 2)]).atan2(r[(2, 2)]);
+    let yaw = (-r[(0, 1)]).atan2(r[(0, 0)]);
+    Vector3::new(roll, pitch, yaw)
+}
+
+/// Attitude as MAVLink's quaternion (body FRD -> NED), from the model's Euler angles.
+pub fn quat_ned_frd_from_euler(euler_rad: &Vector3<f64>) -> UnitQuaternion<f64> {
+    let r = t_ned_enu() * rotation_enu_flu(euler_rad[0], euler_rad[1], euler_rad[2]) * t_flu_frd();
+    UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(r))
+}
+
+/// The model's Euler angles from MAVLink's quaternion `[w, x, y, z]` (body FRD -> NED).
+pub fn euler_from_quat_ned_frd(q_wxyz: [f64; 4]) -> Vector3<f64> {
+    let q = UnitQuaternion::from_quaternion(Quaternion::new(
+        q_wxyz[0], q_wxyz[1], q_wxyz[2], q_wxyz[3],
+    ));
+    let r_ned_frd = q.to_rotation_matrix().into_inner();
+    euler_from_rotation_enu_flu(&(t_ned_enu() * r_ned_frd * t_flu_frd()))
+}
+
+/// Aerospace ZYX (roll, pitch, yaw) of body FRD relative to NED, as MAVLink's ATTITUDE reports it.
+pub fn zyx_euler_ned_frd(q: &UnitQuaternion<f64>) -> Vector3<f64> {
+    let (roll, pitch, yaw) = q.euler_angles();
+    Vector3::new(roll, pitch, yaw)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn euler_round_trips_through_the_mavlink_quaternion() {
+        for &(a, b, c) in &[
+            (0.0, 0.0, 0.0),
+            (0.03, -0.02, 1.2),
+            (-0.5, 0.4, -2.9),
+            (0.2, 0.1, 3.1),
+        ] {
+            let e = Vector3::new(a, b, c);
+            let q = quat_ned_frd_from_euler(&e);
+            let back = euler_from_quat_ned_frd([q.w, q.i, q.j, q.k]);
+            assert!((back - e).amax() < 1e-12, "{e} -> {back}");
+        }
+    }
+
+    #[test]
+    fn level_vehicle_facing_east_has_ned_heading_90_degrees() {
+        let q = quat_ned_frd_from_euler(&Vector3::zeros());
+        let zyx = zyx_euler_ned_frd(&q);
+        assert!(zyx[0].abs() < 1e-12 && zyx[1].abs() < 1e-12);
+        assert!((zyx[2] - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+        // model yaw +90 degrees (CCW, facing north) is NED heading 0
+        let q = quat_ned_frd_from_euler(&Vector3::new(0.0, 0.0, std::f64::consts::FRAC_PI_2));
+        assert!(zyx_euler_ned_frd(&q)[2].abs() < 1e-12);
+    }
+
+    #[test]
+    fn positive_pitch_tilts_thrust_east_and_nose_up_is_not_implied() {
+        // The model's +pitch accelerates east (vx_dot = F/m sin b); body x (forward, east at yaw 0)
+        // then points down in NED, i.e. FRD pitch is negative.
+        let q = quat_ned_frd_from_euler(&Vector3::new(0.0, 0.1, 0.0));
+        let zyx = zyx_euler_ned_frd(&q);
+        assert!((zyx[1] + 0.1).abs() < 1e-12, "{zyx}");
+    }
+
+    #[test]
+    fn vector_swaps_are_involutions() {
+        let v = Vector3::new(1.0, 2.0, 3.0);
+        assert_eq!(enu_to_ned(&v), Vector3::new(2.0, 1.0, -3.0));
+        assert_eq!(ned_to_enu(&enu_to_ned(&v)), v);
+        assert_eq!(frd_to_flu(&flu_to_frd(&v)), v);
+    }
+}
