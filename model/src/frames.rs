@@ -117,3 +117,63 @@ mod tests {
         assert_eq!(frd_to_flu(&flu_to_frd(&v)), v);
     }
 }
+
+/// The vehicle state as MAVLink carries it (ODOMETRY with `frame_id = MAV_FRAME_LOCAL_NED`,
+/// `child_frame_id = MAV_FRAME_BODY_FRD`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct NedFrdState {
+    /// Position in local NED, m.
+    pub pos_ned_m: Vector3<f64>,
+    /// Attitude, body FRD -> NED.
+    pub q_ned_frd: UnitQuaternion<f64>,
+    /// Velocity in body FRD axes, m/s.
+    pub vel_frd_m_s: Vector3<f64>,
+    /// Body rates in FRD axes, rad/s.
+    pub rates_frd_rad_s: Vector3<f64>,
+}
+
+impl NedFrdState {
+    /// From the model's 12-state vector.
+    pub fn from_state(x: &crate::State12) -> Self {
+        use crate::ix;
+        let euler = Vector3::new(x[ix::ROLL], x[ix::PITCH], x[ix::YAW]);
+        let q = quat_ned_frd_from_euler(&euler);
+        let vel_ned = enu_to_ned(&Vector3::new(x[ix::VX], x[ix::VY], x[ix::VZ]));
+        Self {
+            pos_ned_m: enu_to_ned(&Vector3::new(x[ix::X], x[ix::Y], x[ix::Z])),
+            q_ned_frd: q,
+            vel_frd_m_s: q.inverse_transform_vector(&vel_ned),
+            rates_frd_rad_s: flu_to_frd(&Vector3::new(x[ix::WX], x[ix::WY], x[ix::WZ])),
+        }
+    }
+
+    /// Back to the model's 12-state vector.
+    pub fn to_state(&self) -> crate::State12 {
+        use crate::ix;
+        let q = &self.q_ned_frd;
+        let euler = euler_from_quat_ned_frd([q.w, q.i, q.j, q.k]);
+        let vel_enu = ned_to_enu(&q.transform_vector(&self.vel_frd_m_s));
+        let pos_enu = ned_to_enu(&self.pos_ned_m);
+        let w = frd_to_flu(&self.rates_frd_rad_s);
+        let mut x = crate::State12::zeros();
+        x.fixed_rows_mut::<3>(ix::WX).copy_from(&w);
+        x.fixed_rows_mut::<3>(ix::ROLL).copy_from(&euler);
+        x.fixed_rows_mut::<3>(ix::VX).copy_from(&vel_enu);
+        x.fixed_rows_mut::<3>(ix::X).copy_from(&pos_enu);
+        x
+    }
+}
+
+#[cfg(test)]
+mod state_tests {
+    use super::*;
+
+    #[test]
+    fn state_round_trips_through_ned_frd() {
+        let x = crate::State12::from_fn(|i, _| {
+            0.05 * (i as f64 + 1.0) * if i % 2 == 0 { 1.0 } else { -1.0 }
+        });
+        let back = NedFrdState::from_state(&x).to_state();
+        assert!((back - x).amax() < 1e-12, "{x} -> {back}");
+    }
+}
