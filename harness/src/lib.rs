@@ -1,0 +1,1 @@
+//! Process harness and a small MAVLink ground-station client.
