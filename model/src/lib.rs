@@ -10,6 +10,7 @@
 //! - [`discrete`]: zero-order-hold discretisation by matrix exponential.
 //! - [`subsystems`]: the four decoupled x / y / z / yaw systems in rotor units and their recombination.
 //! - [`frames`]: ENU/FLU <-> NED/FRD and quaternion conversions for the MAVLink boundary.
+//! - [`geo`]: WGS-84 latitude/longitude/altitude <-> local ENU around home (one formula for every tool).
 //! - [`letters`]: the course's "MPC" letters reference path.
 //!
 //! Frames: world ENU (x east, y north, z up); Euler angles roll α, pitch β, yaw γ with
@@ -18,6 +19,7 @@
 pub mod discrete;
 pub mod dynamics;
 pub mod frames;
+pub mod geo;
 pub mod letters;
 pub mod params;
 pub mod state;
