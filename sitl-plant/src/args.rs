@@ -1,0 +1,252 @@
+//! Command-line options (also the launcher's `mpc-sitl plant ...`).
+
+use crate::disturbance::{Change, Schedule};
+use crate::noise::NoiseStd;
+use clap::Parser;
+use nalgebra::Vector3;
+use quad_model::geo::GeoPoint;
+use std::net::SocketAddr;
+use std::path::PathBuf;
+
+/// Default autopilot link port of instance 0.
+pub const LINK_PORT: u16 = 4560;
+/// Default sim-control port of instance 0.
+pub const SIM_CONTROL_PORT: u16 = 19560;
+
+/// The SITL plant: the ME-425 quadcopter's nonlinear model, spoken to over MAVLink 2 / UDP.
+#[derive(Parser, Clone, Debug)]
+#[command(name = "sitl-plant", version, about, long_about = None)]
+pub struct Args {
+    /// Instance number K: adds K to the default ports (4560+K, 19560+K), to run several vehicles.
+    #[arg(long, default_value_t = 0)]
+    pub instance: u16,
+    /// Address the autopilot link binds [default: 127.0.0.1:4560+K].
+    #[arg(long)]
+    pub bind: Option<SocketAddr>,
+    /// Address the simulation-control PARAM service binds [default: 127.0.0.1:19560+K].
+    #[arg(long)]
+    pub sim_control_bind: Option<SocketAddr>,
+    /// RK4 integration rate, Hz (sub-steps of 1/rate within each period).
+    #[arg(long, default_value_t = 1000.0)]
+    pub rate_hz: f64,
+    /// Control period, ms: one state message and one actuator message per period.
+    #[arg(long, default_value_t = 10)]
+    pub step_ms: u32,
+    /// Home position as LAT,LON,ALT (degrees, degrees, metres AMSL); the vehicle starts landed there.
+    #[arg(long, value_parser = parse_home, default_value = "46.5191,6.5668,400")]
+    pub home: GeoPoint,
+    /// Extra payload mass, kg, added at --payload-at.
+    #[arg(long, default_value_t = 0.0)]
+    pub payload_kg: f64,
+    /// Simulated time at which the payload is added, s.
+    #[arg(long, default_value_t = 0.0)]
+    pub payload_at: f64,
+    /// Bias added to every rotor input before the clip to [0, 1.5] (e.g. -0.1), from --bias-at.
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    pub bias: f64,
+    /// Simulated time at which the rotor bias starts, s.
+    #[arg(long, default_value_t = 0.0)]
+    pub bias_at: f64,
+    /// Constant wind force as E,N,U in newtons (world frame), from --wind-at.
+    #[arg(long, value_parser = parse_vec3, default_value = "0,0,0", allow_hyphen_values = true)]
+    pub wind_n: Vector3<f64>,
+    /// Simulated time at which the wind starts, s.
+    #[arg(long, default_value_t = 0.0)]
+    pub wind_at: f64,
+    /// Standard deviation of the reported position noise, m (each axis; truth log stays exact).
+    #[arg(long, default_value_t = 0.0)]
+    pub pos_noise_m: f64,
+    /// Standard deviation of the reported velocity noise, m/s (each axis).
+    #[arg(long, default_value_t = 0.0)]
+    pub vel_noise_m_s: f64,
+    /// Standard deviation of the reported roll/pitch/yaw noise, rad.
+    #[arg(long, default_value_t = 0.0)]
+    pub att_noise_rad: f64,
+    /// Standard deviation of the reported body-rate noise, rad/s.
+    #[arg(long, default_value_t = 0.0)]
+    pub rate_noise_rad_s: f64,
+    /// Seed of the noise generator (ChaCha8): same seed, same run.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Advance on the wall clock (times --speed) instead of in lockstep with the autopilot.
+    #[arg(long)]
+    pub realtime: bool,
+    /// Real-time speed factor (2 = twice as fast as the wall clock); only with --realtime.
+    #[arg(long, default_value_t = 1.0)]
+    pub speed: f64,
+    /// Real time only: wall-clock seconds to keep the last input when the autopilot goes silent,
+    /// after which the rotors are cut (and the plant says so).
+    #[arg(long, default_value_t = 1.0)]
+    pub hold_timeout_s: f64,
+    /// Write the truth log (CSV, one row per period) to this file.
+    #[arg(long)]
+    pub truth_log: Option<PathBuf>,
+    /// Stop after this much simulated time, s.
+    #[arg(long)]
+    pub duration_s: Option<f64>,
+}
+
+impl Args {
+    /// Options as if given an empty command line (tests, the launcher).
+    pub fn defaults() -> Self {
+        Args::parse_from(["sitl-plant"])
+    }
+
+    /// The autopilot link's bind address.
+    pub fn link_addr(&self) -> SocketAddr {
+        self.bind
+            .unwrap_or_else(|| local(LINK_PORT + self.instance))
+    }
+
+    /// The sim-control bind address.
+    pub fn sim_control_addr(&self) -> SocketAddr {
+        self.sim_control_bind
+            .unwrap_or_else(|| local(SIM_CONTROL_PORT + self.instance))
+    }
+
+    /// The command-line disturbances as a schedule.
+    pub fn schedule(&self) -> Schedule {
+        let mut s = Schedule::default();
+        if self.payload_kg != 0.0 {
+            s = s.at(self.payload_at, Change::Payload(self.payload_kg));
+        }
+        if self.bias != 0.0 {
+            s = s.at(self.bias_at, Change::RotorBias(self.bias));
+        }
+        if self.wind_n != Vector3::zeros() {
+            s = s.at(self.wind_at, Change::Wind(self.wind_n));
+        }
+        s
+    }
+
+    /// The reported-state noise.
+    pub fn noise_std(&self) -> NoiseStd {
+        NoiseStd {
+            pos_m: self.pos_noise_m,
+            vel_m_s: self.vel_noise_m_s,
+            att_rad: self.att_noise_rad,
+            rate_rad_s: self.rate_noise_rad_s,
+        }
+    }
+
+    /// Reject values the simulation cannot run with.
+    pub fn validate(&self) -> Result<(), String> {
+        let positive = |v: f64| v.is_finite() && v > 0.0;
+        let non_negative = |v: f64| v.is_finite() && v >= 0.0;
+        if !positive(self.rate_hz) {
+            return Err(format!("--rate-hz must be positive, got {}", self.rate_hz));
+        }
+        if self.step_ms == 0 {
+            return Err("--step-ms must be at least 1".into());
+        }
+        if !positive(self.speed) {
+            return Err(format!("--speed must be positive, got {}", self.speed));
+        }
+        let noise = self.noise_std();
+        for (name, v) in [
+            ("--pos-noise-m", noise.pos_m),
+            ("--vel-noise-m-s", noise.vel_m_s),
+            ("--att-noise-rad", noise.att_rad),
+            ("--rate-noise-rad-s", noise.rate_rad_s),
+            ("--hold-timeout-s", self.hold_timeout_s),
+            ("--payload-kg", self.payload_kg),
+            ("--payload-at", self.payload_at),
+            ("--bias-at", self.bias_at),
+            ("--wind-at", self.wind_at),
+        ] {
+            if !non_negative(v) {
+                return Err(format!("{name} must be finite and >= 0, got {v}"));
+            }
+        }
+        if !self.bias.is_finite() || self.wind_n.iter().any(|v| !v.is_finite()) {
+            return Err("--bias and --wind-n must be finite".into());
+        }
+        if let Some(d) = self.duration_s {
+            if !non_negative(d) {
+                return Err(format!("--duration-s must be finite and >= 0, got {d}"));
+            }
+        }
+        Ok(())
+    }
+}
+
+fn local(port: u16) -> SocketAddr {
+    SocketAddr::from(([127, 0, 0, 1], port))
+}
+
+fn parse_triple(s: &str) -> Result<[f64; 3], String> {
+    let parts: Vec<&str> = s.split(',').map(str::trim).collect();
+    if parts.len() != 3 {
+        return Err(format!("expected three comma-separated numbers, got {s:?}"));
+    }
+    let mut out = [0.0; 3];
+    for (o, p) in out.iter_mut().zip(&parts) {
+        *o = p
+            .parse::<f64>()
+            .map_err(|e| format!("{p:?}: {e}"))
+            .and_then(|v| {
+                if v.is_finite() {
+                    Ok(v)
+                } else {
+                    Err(format!("{p:?} is not finite"))
+                }
+            })?;
+    }
+    Ok(out)
+}
+
+fn parse_home(s: &str) -> Result<GeoPoint, String> {
+    let [lat_deg, lon_deg, alt_m] = parse_triple(s)?;
+    if lat_deg.abs() >= 89.0 || lon_deg.abs() > 180.0 {
+        return Err(format!(
+            "home {s:?} out of range (|lat| < 89, |lon| <= 180)"
+        ));
+    }
+    Ok(GeoPoint {
+        lat_deg,
+        lon_deg,
+        alt_m,
+    })
+}
+
+fn parse_vec3(s: &str) -> Result<Vector3<f64>, String> {
+    parse_triple(s).map(Vector3::from)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_follow_the_contract_and_instance_shifts_ports() {
+        let a = Args::defaults();
+        assert_eq!(a.link_addr().to_string(), "127.0.0.1:4560");
+        assert_eq!(a.sim_control_addr().to_string(), "127.0.0.1:19560");
+        assert_eq!(a.home, GeoPoint::EPFL);
+        assert_eq!((a.rate_hz, a.step_ms), (1000.0, 10));
+        let b = Args::parse_from(["sitl-plant", "--instance", "2"]);
+        assert_eq!(b.link_addr().port(), 4562);
+        assert_eq!(b.sim_control_addr().port(), 19562);
+    }
+
+    #[test]
+    fn negative_values_and_triples_parse() {
+        let a = Args::parse_from([
+            "sitl-plant",
+            "--bias",
+            "-0.1",
+            "--wind-n",
+            "-1.5,2,0",
+            "--home",
+            "47,8,500",
+        ]);
+        assert_eq!(a.bias, -0.1);
+        assert_eq!(a.wind_n, Vector3::new(-1.5, 2.0, 0.0));
+        assert_eq!(a.home.alt_m, 500.0);
+        assert!(a.validate().is_ok());
+        assert!(Args::try_parse_from(["sitl-plant", "--wind-n", "1,2"]).is_err());
+        assert!(Args::try_parse_from(["sitl-plant", "--home", "nan,1,2"]).is_err());
+        let bad = Args::parse_from(["sitl-plant", "--rate-hz", "0"]);
+        assert!(bad.validate().is_err());
+    }
+}
