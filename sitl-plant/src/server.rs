@@ -140,7 +140,13 @@ impl Shell {
         for (header, msg) in msgs {
             match self.sim.on_link_message(&header, &msg) {
                 LinkEvent::Rejected(r) => self.reject(from, &r).await,
-                LinkEvent::Ignored => self.reply_to = Some(from),
+                LinkEvent::Ignored => {
+                    if self.reply_to.is_some()
+                        && self.sim.peer_system_id() == Some(header.system_id)
+                    {
+                        self.reply_to = Some(from);
+                    }
+                }
                 LinkEvent::Contact => {
                     let first = self.reply_to.is_none();
                     self.reply_to = Some(from);

@@ -92,6 +92,11 @@ impl Sim {
         self.period_index * self.period_us
     }
 
+    /// The system the link is locked to, once an autopilot has spoken.
+    pub fn peer_system_id(&self) -> Option<u32> {
+        self.peer.system_id()
+    }
+
     /// Whether the current state has been answered (lockstep: time to advance).
     pub fn answered(&self) -> bool {
         self.answered
@@ -119,6 +124,15 @@ impl Sim {
 
     /// Interpret one decoded link message.
     pub fn on_link_message(&mut self, header: &MavHeader, msg: &MavMessage) -> LinkEvent {
+        // Only what an autopilot sends may lock the link to a system: a stray frame of another
+        // kind (a random datagram passes the CRC now and then) must not capture it.
+        let from_autopilot = matches!(
+            msg,
+            MavMessage::HEARTBEAT(_) | MavMessage::HIL_ACTUATOR_CONTROLS(_)
+        );
+        if self.peer.system_id().is_none() && !from_autopilot {
+            return LinkEvent::Ignored;
+        }
         if let Err(r) = self.peer.admit(header.system_id) {
             return LinkEvent::Rejected(r);
         }

@@ -1,0 +1,259 @@
+//! The plant process over real UDP on loopback, driven by a scripted stand-in autopilot.
+
+mod common;
+
+use common::{read_truth, temp_path, Client, PlantProc};
+use mavlink::dialects::common::{
+    MavFrame, MavMessage, MavParamType, PARAM_REQUEST_LIST_DATA, PARAM_SET_DATA,
+};
+use std::collections::BTreeMap;
+
+const HOVER: f32 = 0.700_714_3;
+
+/// The fixed input sequence: rest, a climb with a small roll torque, then hover.
+fn script(t_usec: u64) -> [f32; 4] {
+    match t_usec {
+        0..=299_999 => [0.0; 4],
+        300_000..=999_999 => [HOVER + 0.12, HOVER + 0.11, HOVER + 0.1, HOVER + 0.1],
+        _ => [HOVER; 4],
+    }
+}
+
+/// Every state the plant reported, by time, as the bytes a receiver could compare.
+struct Run {
+    states: BTreeMap<u64, (String, String)>,
+    truth: String,
+}
+
+fn fly(seed: &str, log_name: &str) -> Run {
+    let log = temp_path(log_name);
+    let plant = PlantProc::spawn(&[
+        "--duration-s",
+        "1.5",
+        "--seed",
+        seed,
+        "--pos-noise-m",
+        "0.02",
+        "--vel-noise-m-s",
+        "0.01",
+        "--att-noise-rad",
+        "0.001",
+        "--rate-noise-rad-s",
+        "0.002",
+        "--truth-log",
+        log.to_str().unwrap(),
+    ]);
+    let mut ap = Client::new(plant.link, 1);
+    ap.heartbeat();
+    let mut states = BTreeMap::new();
+    let mut hil = BTreeMap::new();
+    loop {
+        let (header, msg) = ap.recv();
+        assert_eq!(header.system_id, 200);
+        match msg {
+            MavMessage::HIL_STATE_QUATERNION(h) => {
+                hil.entry(h.time_usec).or_insert_with(|| format!("{h:?}"));
+            }
+            MavMessage::ODOMETRY(o) => {
+                assert_eq!(o.frame_id, MavFrame::MAV_FRAME_LOCAL_NED);
+                assert_eq!(o.child_frame_id, MavFrame::MAV_FRAME_BODY_FRD);
+                let h = hil
+                    .get(&o.time_usec)
+                    .expect("HIL_STATE_QUATERNION precedes ODOMETRY");
+                states
+                    .entry(o.time_usec)
+                    .or_insert_with(|| (h.clone(), format!("{o:?}")));
+                if o.time_usec >= 1_500_000 {
+                    break;
+                }
+                ap.actuators(o.time_usec, script(o.time_usec));
+            }
+            _ => {}
+        }
+    }
+    assert!(plant.wait(), "plant exit status");
+    Run {
+        states,
+        truth: std::fs::read_to_string(&log).unwrap(),
+    }
+}
+
+#[test]
+fn lockstep_over_udp_is_bit_for_bit_reproducible_with_noise_on() {
+    let a = fly("42", "a.csv");
+    let b = fly("42", "b.csv");
+    let c = fly("43", "c.csv");
+    // One state per 10 ms period, none skipped.
+    assert_eq!(a.states.len(), 151);
+    assert!(a.states.keys().zip(0u64..).all(|(&t, k)| t == k * 10_000));
+    assert_eq!(a.states, b.states, "same seed, different state stream");
+    assert_eq!(a.truth, b.truth, "same seed, different truth log");
+    // The noise is really on (another seed changes what is reported) and does not touch the truth.
+    assert_ne!(a.states, c.states);
+    assert_eq!(a.truth, c.truth);
+    // And the flight really happened: the vehicle lifted off and rolled.
+    let rows = read_truth(&temp_path("a.csv"));
+    assert_eq!(rows.len(), 151);
+    let last = rows.last().unwrap();
+    assert_eq!(last["landed"], 0.0);
+    assert!(last["z"] > 0.2, "z = {}", last["z"]);
+    assert!(last["roll"].abs() > 1e-3, "roll = {}", last["roll"]);
+    assert_eq!(rows[10]["u1"], 0.0);
+    assert_eq!(rows[50]["u1"], f64::from(HOVER + 0.12));
+}
+
+#[test]
+fn bad_inputs_are_rejected_and_the_last_valid_input_is_kept() {
+    let log = temp_path("bad.csv");
+    let plant = PlantProc::spawn(&["--duration-s", "0.02", "--truth-log", log.to_str().unwrap()]);
+    let mut ap = Client::new(plant.link, 1);
+    let next_state = |ap: &Client, after: Option<u64>| loop {
+        if let (_, MavMessage::ODOMETRY(o)) = ap.recv() {
+            if Some(o.time_usec) != after {
+                return o.time_usec;
+            }
+        }
+    };
+    let statustext = |ap: &Client| loop {
+        if let (_, MavMessage::STATUSTEXT(s)) = ap.recv() {
+            return s.text.to_str().unwrap().to_string();
+        }
+    };
+    ap.heartbeat();
+    assert_eq!(next_state(&ap, None), 0);
+    ap.actuators(0, [0.8; 4]);
+    assert_eq!(next_state(&ap, Some(0)), 10_000);
+    ap.actuators(10_000, [0.9, f32::NAN, 0.9, 0.9]);
+    assert!(statustext(&ap).contains("not finite"));
+    ap.actuators(10_000, [0.9, 0.9, 1.6, 0.9]);
+    assert!(statustext(&ap).contains("outside"));
+    ap.send_raw(b"\xfd\x09garbage that is not mavlink");
+    assert!(statustext(&ap).contains("MAVLink"));
+    let mut intruder = Client::new(plant.link, 77);
+    intruder.actuators(10_000, [0.1; 4]);
+    assert!(statustext(&intruder).contains("system 77"));
+    // None of those advanced the plant: the next state is still the one after 10 ms.
+    ap.actuators(10_000, [0.6; 4]);
+    assert_eq!(next_state(&ap, Some(10_000)), 20_000);
+    assert!(plant.wait());
+    let rows = read_truth(&log);
+    let u1: Vec<f64> = rows.iter().map(|r| r["u1"]).collect();
+    let t: Vec<f64> = rows.iter().map(|r| r["t_s"]).collect();
+    assert_eq!(t, [0.0, 0.01, 0.02]);
+    assert_eq!(
+        u1,
+        [f64::from(0.8f32), f64::from(0.6f32), f64::from(0.6f32)]
+    );
+}
+
+#[test]
+fn random_datagrams_never_stop_the_plant() {
+    use rand::{Rng, SeedableRng};
+    let plant = PlantProc::spawn(&["--duration-s", "0.01"]);
+    let mut ap = Client::new(plant.link, 1);
+    let ctl = Client::new(plant.sim_control, 1);
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+    for i in 0..3000 {
+        let len = rng.gen_range(0..400);
+        let mut bytes: Vec<u8> = (0..len).map(|_| rng.gen()).collect();
+        if i % 2 == 0 && len > 10 {
+            bytes[0] = if i % 4 == 0 { 0xFD } else { 0xFE };
+        }
+        ap.send_raw(&bytes);
+        ctl.send_raw(&bytes);
+    }
+    // Still alive, and still serving: a proper exchange completes the run. The socket buffer may
+    // have overflowed with the flood, so the heartbeat is repeated until the plant answers.
+    let mut plant = plant;
+    assert!(plant.child.try_wait().unwrap().is_none(), "plant died");
+    ap.sock
+        .set_read_timeout(Some(std::time::Duration::from_millis(200)))
+        .unwrap();
+    let mut buf = [0u8; 2048];
+    for _ in 0..50 {
+        ap.heartbeat();
+        if ap.sock.peek_from(&mut buf).is_ok() {
+            break;
+        }
+    }
+    assert!(plant.child.try_wait().unwrap().is_none(), "plant died");
+    ap.sock.set_read_timeout(Some(common::RECV_GUARD)).unwrap();
+    loop {
+        if let (_, MavMessage::ODOMETRY(o)) = ap.recv() {
+            if o.time_usec == 0 {
+                ap.actuators(0, [0.0; 4]);
+            }
+            if o.time_usec == 10_000 {
+                break;
+            }
+        }
+    }
+    assert!(plant.wait());
+}
+
+#[test]
+fn sim_control_sets_refuses_and_lists_and_the_change_reaches_the_truth() {
+    let log = temp_path("ctl.csv");
+    let plant = PlantProc::spawn(&["--duration-s", "0.02", "--truth-log", log.to_str().unwrap()]);
+    let mut ctl = Client::new(plant.sim_control, 255);
+    let set = |ctl: &mut Client, name: &str, v: f32| {
+        ctl.send(&MavMessage::PARAM_SET(PARAM_SET_DATA {
+            param_value: v,
+            target_system: 0,
+            target_component: 0,
+            param_id: name.into(),
+            param_type: MavParamType::MAV_PARAM_TYPE_REAL32,
+        }));
+        loop {
+            if let (_, MavMessage::PARAM_VALUE(p)) = ctl.recv() {
+                assert_eq!(p.param_id.to_str().unwrap(), name);
+                assert_eq!(p.param_type, MavParamType::MAV_PARAM_TYPE_REAL32);
+                return p.param_value;
+            }
+        }
+    };
+    assert_eq!(set(&mut ctl, "SIM_PAYLOAD_KG", 2.0), 2.0);
+    assert_eq!(set(&mut ctl, "SIM_PAYLOAD_KG", f32::NAN), 2.0);
+    assert_eq!(set(&mut ctl, "SIM_PAYLOAD_KG", -1.0), 2.0);
+    assert_eq!(set(&mut ctl, "SIM_WIND_E_N", 1e9), 0.0);
+    assert_eq!(set(&mut ctl, "SIM_ROTOR_BIAS", -0.1), -0.1);
+    ctl.send(&MavMessage::PARAM_REQUEST_LIST(
+        PARAM_REQUEST_LIST_DATA::default(),
+    ));
+    let mut names = Vec::new();
+    while names.len() < 5 {
+        if let (_, MavMessage::PARAM_VALUE(p)) = ctl.recv() {
+            assert_eq!(p.param_count, 5);
+            names.push(p.param_id.to_str().unwrap().to_string());
+        }
+    }
+    names.sort();
+    assert_eq!(
+        names,
+        [
+            "SIM_PAYLOAD_KG",
+            "SIM_ROTOR_BIAS",
+            "SIM_WIND_E_N",
+            "SIM_WIND_N_N",
+            "SIM_WIND_U_N"
+        ]
+    );
+    let mut ap = Client::new(plant.link, 1);
+    ap.heartbeat();
+    loop {
+        if let (_, MavMessage::ODOMETRY(o)) = ap.recv() {
+            if o.time_usec == 20_000 {
+                break;
+            }
+            ap.actuators(o.time_usec, [HOVER; 4]);
+        }
+    }
+    assert!(plant.wait());
+    let rows = read_truth(&log);
+    // Logged before the first step, then in effect from the next period on.
+    assert_eq!(rows[0]["extra_mass_kg"], 0.0);
+    assert_eq!(rows[1]["extra_mass_kg"], 2.0);
+    assert_eq!(rows[1]["rotor_bias"], f64::from(-0.1f32));
+    // Heavier and weaker: hover input cannot lift it.
+    assert!(rows.iter().all(|r| r["landed"] == 1.0));
+}
