@@ -162,27 +162,34 @@ fn random_datagrams_never_stop_the_plant() {
         ap.send_raw(&bytes);
         ctl.send_raw(&bytes);
     }
-    // Still alive, and still serving: a proper exchange completes the run. The socket buffer may
-    // have overflowed with the flood, so the heartbeat is repeated until the plant answers.
+    // Still alive, and still serving: a proper exchange completes the run. The flood may have
+    // overflowed the socket buffer, so the heartbeat is repeated (as a real autopilot's 1 Hz one)
+    // until the first state arrives.
     let mut plant = plant;
     assert!(plant.child.try_wait().unwrap().is_none(), "plant died");
     ap.sock
         .set_read_timeout(Some(std::time::Duration::from_millis(200)))
         .unwrap();
     let mut buf = [0u8; 2048];
+    let mut t_usec = None;
     for _ in 0..50 {
         ap.heartbeat();
-        if ap.sock.peek_from(&mut buf).is_ok() {
+        while let Ok((n, _)) = ap.sock.recv_from(&mut buf) {
+            let mut reader = mavlink::MavlinkReader::new(&buf[..n]);
+            if let Ok((_, MavMessage::ODOMETRY(o))) = reader.read_any_message::<MavMessage>() {
+                t_usec = Some(o.time_usec);
+                break;
+            }
+        }
+        if t_usec.is_some() {
             break;
         }
     }
-    assert!(plant.child.try_wait().unwrap().is_none(), "plant died");
+    assert_eq!(t_usec, Some(0), "no state after the flood");
     ap.sock.set_read_timeout(Some(common::RECV_GUARD)).unwrap();
+    ap.actuators(0, [0.0; 4]);
     loop {
         if let (_, MavMessage::ODOMETRY(o)) = ap.recv() {
-            if o.time_usec == 0 {
-                ap.actuators(0, [0.0; 4]);
-            }
             if o.time_usec == 10_000 {
                 break;
             }

@@ -26,7 +26,9 @@ impl PlantProc {
             .args(["--bind", "127.0.0.1:0", "--sim-control-bind", "127.0.0.1:0"])
             .args(extra)
             .stdout(Stdio::piped())
-            .stderr(Stdio::null())
+            .stderr(Stdio::from(
+                std::fs::File::create(temp_path(&format!("plant-{}.log", next_id()))).unwrap(),
+            ))
             .spawn()
             .expect("spawn sitl-plant");
         let mut line = String::new();
@@ -121,6 +123,11 @@ impl Client {
             }
         }
     }
+}
+
+fn next_id() -> usize {
+    static N: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    N.fetch_add(1, std::sync::atomic::Ordering::Relaxed)
 }
 
 pub fn temp_path(name: &str) -> PathBuf {
