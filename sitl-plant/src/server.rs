@@ -103,8 +103,9 @@ impl Shell {
     fn log_row(&mut self) -> Result<(), PlantError> {
         if let Some(log) = self.truth.as_mut() {
             let p = self.sim.plant();
+            // From the integer period count, so the column reads 0.01, 0.02, ... exactly.
             log.row(
-                p.time_s(),
+                self.sim.time_us() as f64 / 1e6,
                 p.state(),
                 self.sim.input(),
                 p.disturbances(),
@@ -122,7 +123,7 @@ impl Shell {
         let done = self
             .args
             .duration_s
-            .is_some_and(|d| self.sim.plant().time_s() >= d - 1e-9);
+            .is_some_and(|d| self.sim.time_us() as f64 / 1e6 >= d - 1e-9);
         Ok(done)
     }
 

@@ -264,3 +264,48 @@ fn sim_control_sets_refuses_and_lists_and_the_change_reaches_the_truth() {
     // Heavier and weaker: hover input cannot lift it.
     assert!(rows.iter().all(|r| r["landed"] == 1.0));
 }
+
+#[test]
+fn realtime_runs_without_answers_and_cuts_the_rotors_when_the_autopilot_goes_silent() {
+    let log = temp_path("rt.csv");
+    let plant = PlantProc::spawn(&[
+        "--realtime",
+        "--speed",
+        "10",
+        "--hold-timeout-s",
+        "0.05",
+        "--duration-s",
+        "2",
+        "--truth-log",
+        log.to_str().unwrap(),
+    ]);
+    let mut ap = Client::new(plant.link, 1);
+    ap.heartbeat();
+    // One input, then silence: time must keep advancing and the rotors must be cut.
+    let mut answered = false;
+    let mut states = 0;
+    let mut cut_text = None;
+    while cut_text.is_none() {
+        match ap.recv() {
+            (_, MavMessage::ODOMETRY(o)) => {
+                states += 1;
+                if !answered {
+                    ap.actuators(o.time_usec, [HOVER + 0.2; 4]);
+                    answered = true;
+                }
+            }
+            (_, MavMessage::STATUSTEXT(s)) => cut_text = Some(s.text.to_str().unwrap().to_string()),
+            _ => {}
+        }
+    }
+    assert!(cut_text.unwrap().contains("rotors cut"));
+    assert!(states > 1, "the plant waited for answers in real time");
+    assert!(plant.wait());
+    let rows = read_truth(&log);
+    assert_eq!(rows.last().unwrap()["t_s"], 2.0);
+    assert!(
+        rows.iter().any(|r| r["u1"] > 0.8),
+        "the one input was applied"
+    );
+    assert_eq!(rows.last().unwrap()["u1"], 0.0);
+}
