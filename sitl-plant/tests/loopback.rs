@@ -309,3 +309,29 @@ fn realtime_runs_without_answers_and_cuts_the_rotors_when_the_autopilot_goes_sil
     );
     assert_eq!(rows.last().unwrap()["u1"], 0.0);
 }
+
+#[test]
+fn sigterm_stops_the_plant_cleanly_and_flushes_the_truth_log() {
+    let log = temp_path("term.csv");
+    let mut plant = PlantProc::spawn(&["--truth-log", log.to_str().unwrap()]);
+    let mut ap = Client::new(plant.link, 1);
+    ap.heartbeat();
+    loop {
+        if let (_, MavMessage::ODOMETRY(o)) = ap.recv() {
+            if o.time_usec == 50_000 {
+                break;
+            }
+            ap.actuators(o.time_usec, [0.3; 4]);
+        }
+    }
+    let status = std::process::Command::new("kill")
+        .args(["-TERM", &plant.child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    assert!(plant.child.wait().unwrap().success());
+    let rows = read_truth(&log);
+    // Rows for 0..40 ms as they were integrated, plus the final state at 50 ms.
+    assert_eq!(rows.len(), 6);
+    assert_eq!(rows[5]["t_s"], 0.05);
+}
