@@ -118,6 +118,8 @@ impl Shell {
 
     /// Log, step, and tell whether the run reached --duration-s.
     fn advance(&mut self) -> Result<bool, PlantError> {
+        // The row shows the disturbances the coming period really uses.
+        self.sim.apply_pending();
         self.log_row()?;
         self.sim.advance();
         let done = self

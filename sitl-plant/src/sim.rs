@@ -163,11 +163,16 @@ impl Sim {
         }
     }
 
-    /// Advance one period with the input in effect; the new state gets a fresh noise draw.
-    pub fn advance(&mut self) {
+    /// Put pending sim-control changes into effect (the start of a period).
+    pub fn apply_pending(&mut self) {
         if let Some(d) = self.pending.take() {
             self.plant.set_disturbances(d);
         }
+    }
+
+    /// Advance one period with the input in effect; the new state gets a fresh noise draw.
+    pub fn advance(&mut self) {
+        self.apply_pending();
         self.plant.step(&self.u, self.period_us as f64 * 1e-6);
         self.period_index += 1;
         let t_us = self.time_us();

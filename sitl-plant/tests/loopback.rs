@@ -219,6 +219,17 @@ fn sim_control_sets_refuses_and_lists_and_the_change_reaches_the_truth() {
             }
         }
     };
+    // Fly the first period, then change the simulation while the plant waits for state 1's answer.
+    let mut ap = Client::new(plant.link, 1);
+    ap.heartbeat();
+    loop {
+        if let (_, MavMessage::ODOMETRY(o)) = ap.recv() {
+            if o.time_usec == 10_000 {
+                break;
+            }
+            ap.actuators(o.time_usec, [0.7; 4]);
+        }
+    }
     assert_eq!(set(&mut ctl, "SIM_PAYLOAD_KG", 2.0), 2.0);
     assert_eq!(set(&mut ctl, "SIM_PAYLOAD_KG", f32::NAN), 2.0);
     assert_eq!(set(&mut ctl, "SIM_PAYLOAD_KG", -1.0), 2.0);
@@ -245,23 +256,21 @@ fn sim_control_sets_refuses_and_lists_and_the_change_reaches_the_truth() {
             "SIM_WIND_U_N"
         ]
     );
-    let mut ap = Client::new(plant.link, 1);
-    ap.heartbeat();
+    ap.actuators(10_000, [0.7; 4]);
     loop {
         if let (_, MavMessage::ODOMETRY(o)) = ap.recv() {
             if o.time_usec == 20_000 {
                 break;
             }
-            ap.actuators(o.time_usec, [HOVER; 4]);
         }
     }
     assert!(plant.wait());
     let rows = read_truth(&log);
-    // Logged before the first step, then in effect from the next period on.
-    assert_eq!(rows[0]["extra_mass_kg"], 0.0);
-    assert_eq!(rows[1]["extra_mass_kg"], 2.0);
+    // In effect from the period after the set on.
+    let mass: Vec<f64> = rows.iter().map(|r| r["extra_mass_kg"]).collect();
+    assert_eq!(mass, [0.0, 2.0, 2.0]);
     assert_eq!(rows[1]["rotor_bias"], f64::from(-0.1f32));
-    // Heavier and weaker: hover input cannot lift it.
+    // Just below hover, then heavier and weaker: it never lifts off.
     assert!(rows.iter().all(|r| r["landed"] == 1.0));
 }
 
