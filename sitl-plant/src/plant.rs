@@ -214,6 +214,40 @@ mod tests {
     }
 
     #[test]
+    fn scheduled_disturbances_switch_on_at_their_time_with_the_model_acceleration() {
+        use crate::disturbance::Change;
+        let p = Params::nominal();
+        let us = trim_input(&p);
+        let mut x = State12::zeros();
+        x[ix::Z] = 100.0;
+        let schedule = Schedule::default()
+            .at(1.0, Change::Payload(2.0))
+            .at(2.0, Change::RotorBias(-0.1))
+            .at(3.0, Change::Wind(Vector3::new(5.0, -2.0, 0.0)));
+        let mut plant = Plant::new(p.clone(), 1000.0, schedule).with_state(x);
+        let mean_accel_over = |plant: &mut Plant, t: f64| {
+            let v0 = plant.state().fixed_rows::<3>(ix::VX).into_owned();
+            plant.step(&us, t);
+            (plant.state().fixed_rows::<3>(ix::VX) - v0) / t
+        };
+        assert!(
+            mean_accel_over(&mut plant, 1.0).norm() < 1e-12,
+            "hover before the payload"
+        );
+        let thrust = 4.0 * p.k_f_n * us[0];
+        let a = mean_accel_over(&mut plant, 1.0);
+        assert!((a[2] - (thrust / 10.0 - 9.81)).abs() < 1e-9, "payload: {a}");
+        let a = mean_accel_over(&mut plant, 1.0);
+        let biased = 4.0 * p.k_f_n * (us[0] - 0.1);
+        assert!((a[2] - (biased / 10.0 - 9.81)).abs() < 1e-9, "bias: {a}");
+        let a = mean_accel_over(&mut plant, 1.0);
+        assert!(
+            (a[0] - 0.5).abs() < 1e-9 && (a[1] + 0.2).abs() < 1e-9,
+            "wind: {a}"
+        );
+    }
+
+    #[test]
     fn landed_vehicle_keeps_heading() {
         let mut x = State12::zeros();
         x[ix::YAW] = 0.7;
