@@ -1,0 +1,12 @@
+//! The launcher: `demo` (scenario S1), `sim` (interactive SITL on the standard ports) and `bench`
+//! (whole-flight benchmark). It re-executes itself as `mpc-sitl plant ...` and
+//! `mpc-sitl autopilot ...`, so one `cargo run` builds and runs everything.
+//!
+//! # Layout
+//! - [`mission_file`]: QGC `.plan` and WPL 110 `.waypoints` files, and the built-in letters mission.
+//! - [`summary`]: flight metrics judged on the plant's truth log (cross-track, corner miss, altitude).
+//! - [`truth`]: reading the plant's truth log.
+
+pub mod mission_file;
+pub mod summary;
+pub mod truth;

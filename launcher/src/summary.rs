@@ -1,0 +1,231 @@
+//! Flight metrics judged on the plant's truth, against the reference polyline of the mission.
+//!
+//! The letters stretch runs from the moment the vehicle is at the first corner at its altitude to
+//! its closest approach to the last corner. Over that stretch:
+//! - cross-track error: horizontal distance from each flown point to the nearest point of the polyline;
+//! - corner miss: for each corner, the horizontal distance to the nearest point of the flown path
+//!   (the path between samples is taken as straight);
+//! - altitude error: flown altitude minus the reference altitude, which ramps linearly with arc length
+//!   between the corners' altitudes; progress along the path is tracked monotonically so the
+//!   overlapping strokes of the "P" do not confuse it.
+
+use crate::truth::TruthSample;
+use serde::Serialize;
+
+/// The metrics of one flight.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct PathMetrics {
+    /// RMS horizontal cross-track error over the stretch, m.
+    pub rms_cross_track_m: f64,
+    /// Max horizontal cross-track error over the stretch, m.
+    pub max_cross_track_m: f64,
+    /// Worst corner miss, m.
+    pub max_corner_miss_m: f64,
+    /// Miss of every corner, m.
+    pub corner_miss_m: Vec<f64>,
+    /// RMS altitude error over the stretch, m.
+    pub rms_alt_err_m: f64,
+    /// Max tilt over the whole flight, rad.
+    pub max_tilt_rad: f64,
+    /// Start and end of the stretch, simulated s.
+    pub stretch_s: (f64, f64),
+}
+
+/// Why metrics could not be computed.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum SummaryError {
+    /// The reference needs at least two points.
+    #[error("reference polyline needs at least 2 points")]
+    ShortReference,
+    /// The vehicle never reached the first corner.
+    #[error("the vehicle never reached the first corner at its altitude")]
+    NeverStarted,
+}
+
+fn dist2(a: [f64; 2], b: [f64; 2]) -> f64 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt()
+}
+
+/// Distance from `p` to segment `a`-`b` (horizontal) and the fraction along it of the nearest point.
+fn point_segment(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> (f64, f64) {
+    let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+    let len2 = dx * dx + dy * dy;
+    let t = if len2 > 0.0 {
+        (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / len2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (dist2(p, [a[0] + t * dx, a[1] + t * dy]), t)
+}
+
+fn xy(p: &[f64; 3]) -> [f64; 2] {
+    [p[0], p[1]]
+}
+
+/// Compute the metrics of `samples` against `reference` (local ENU corners with their altitudes).
+pub fn path_metrics(
+    samples: &[TruthSample],
+    reference: &[[f64; 3]],
+) -> Result<PathMetrics, SummaryError> {
+    if reference.len() < 2 {
+        return Err(SummaryError::ShortReference);
+    }
+    let first = reference[0];
+    let last = reference[reference.len() - 1];
+    let max_tilt_rad = samples
+        .iter()
+        .map(|s| {
+            (s.roll_pitch_rad[0].cos() * s.roll_pitch_rad[1].cos())
+                .clamp(-1.0, 1.0)
+                .acos()
+        })
+        .fold(0.0, f64::max);
+    let i0 = samples
+        .iter()
+        .position(|s| {
+            dist2(xy(&s.pos_enu_m), xy(&first)) < 0.1 && (s.pos_enu_m[2] - first[2]).abs() < 0.05
+        })
+        .ok_or(SummaryError::NeverStarted)?;
+    let i1 = (i0..samples.len())
+        .min_by(|&a, &b| {
+            let da = dist2(xy(&samples[a].pos_enu_m), xy(&last));
+            let db = dist2(xy(&samples[b].pos_enu_m), xy(&last));
+            da.total_cmp(&db)
+        })
+        .unwrap_or(i0);
+    let stretch = &samples[i0..=i1];
+
+    let segs = reference.len() - 1;
+    let seg_start_s: Vec<f64> = reference
+        .windows(2)
+        .scan(0.0, |acc, w| {
+            let start = *acc;
+            *acc += dist2(xy(&w[0]), xy(&w[1]));
+            Some(start)
+        })
+        .collect();
+    let (mut progress_seg, mut progress_s) = (0usize, 0.0);
+    let (mut sum_ct2, mut max_ct, mut sum_alt2) = (0.0, 0.0f64, 0.0);
+    for s in stretch {
+        let p = xy(&s.pos_enu_m);
+        let ct = (0..segs)
+            .map(|k| point_segment(p, xy(&reference[k]), xy(&reference[k + 1])).0)
+            .fold(f64::INFINITY, f64::min);
+        sum_ct2 += ct * ct;
+        max_ct = max_ct.max(ct);
+        // Progress: the current or one of the next two segments, nearest first; where strokes
+        // overlap (distances tie) the candidate closest in arc length to the last progress wins.
+        let mut best = (f64::INFINITY, progress_seg, 0.0, progress_s);
+        for k in progress_seg..(progress_seg + 3).min(segs) {
+            let (a, b) = (xy(&reference[k]), xy(&reference[k + 1]));
+            let (d, t) = point_segment(p, a, b);
+            let s_c = seg_start_s[k] + t * dist2(a, b);
+            let cost = d + 0.01 * (s_c - progress_s).abs();
+            if cost < best.0 {
+                best = (cost, k, t, s_c);
+            }
+        }
+        let (_, k, t, s_c) = best;
+        (progress_seg, progress_s) = (k, s_c);
+        let z_ref = reference[k][2] + t * (reference[k + 1][2] - reference[k][2]);
+        sum_alt2 += (s.pos_enu_m[2] - z_ref).powi(2);
+    }
+    let n = stretch.len() as f64;
+    let corner_miss_m: Vec<f64> = reference
+        .iter()
+        .map(|c| {
+            if stretch.len() == 1 {
+                return dist2(xy(&stretch[0].pos_enu_m), xy(c));
+            }
+            stretch
+                .windows(2)
+                .map(|w| point_segment(xy(c), xy(&w[0].pos_enu_m), xy(&w[1].pos_enu_m)).0)
+                .fold(f64::INFINITY, f64::min)
+        })
+        .collect();
+    Ok(PathMetrics {
+        rms_cross_track_m: (sum_ct2 / n).sqrt(),
+        max_cross_track_m: max_ct,
+        max_corner_miss_m: corner_miss_m.iter().copied().fold(0.0, f64::max),
+        corner_miss_m,
+        rms_alt_err_m: (sum_alt2 / n).sqrt(),
+        max_tilt_rad,
+        stretch_s: (stretch[0].t_s, stretch[stretch.len() - 1].t_s),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use quad_model::letters::CORNERS_M;
+
+    fn letters_reference(z0: f64) -> Vec<[f64; 3]> {
+        let s = quad_model::letters::cumulative_length_m();
+        CORNERS_M
+            .iter()
+            .zip(s)
+            .map(|(c, si)| [c.0, c.1, z0 + si / s[14]])
+            .collect()
+    }
+
+    /// Fly the reference exactly (plus an offset), sampled every 5 mm of arc length.
+    fn fly(reference: &[[f64; 3]], offset: [f64; 3], roll: f64) -> Vec<TruthSample> {
+        let mut out = Vec::new();
+        let mut t = 0.0;
+        for w in reference.windows(2) {
+            for k in 0..200 {
+                let f = k as f64 / 200.0;
+                let p = [0, 1, 2].map(|i| w[0][i] + f * (w[1][i] - w[0][i]) + offset[i]);
+                out.push(TruthSample {
+                    t_s: t,
+                    pos_enu_m: p,
+                    roll_pitch_rad: [roll, 0.0],
+                    u: [0.7; 4],
+                    extra_mass_kg: 0.0,
+                    landed: false,
+                });
+                t += 0.01;
+            }
+        }
+        let mut end = *out.last().unwrap();
+        end.pos_enu_m = [0, 1, 2].map(|i| reference[reference.len() - 1][i] + offset[i]);
+        out.push(end);
+        out
+    }
+
+    #[test]
+    fn exact_flight_scores_zero() {
+        let r = letters_reference(2.0);
+        let m = path_metrics(&fly(&r, [0.0; 3], 0.02), &r).unwrap();
+        assert!(m.rms_cross_track_m < 1e-12 && m.max_corner_miss_m < 1e-12);
+        assert!(m.rms_alt_err_m < 1e-9, "{}", m.rms_alt_err_m);
+        assert!((m.max_tilt_rad - 0.02).abs() < 1e-12);
+    }
+
+    #[test]
+    fn an_altitude_offset_is_measured_and_not_confused_by_the_p_overlap() {
+        let r = letters_reference(2.0);
+        let m = path_metrics(&fly(&r, [0.0, 0.0, 0.01], 0.0), &r).unwrap();
+        assert!((m.rms_alt_err_m - 0.01).abs() < 1e-6, "{}", m.rms_alt_err_m);
+    }
+
+    #[test]
+    fn a_sideways_offset_shows_in_cross_track_and_corner_miss() {
+        let r = letters_reference(2.0);
+        let m = path_metrics(&fly(&r, [0.0, 0.03, 0.0], 0.0), &r).unwrap();
+        assert!(m.max_cross_track_m <= 0.03 + 1e-9 && m.max_cross_track_m > 0.029);
+        assert!(m.rms_cross_track_m > 0.005);
+        assert!(m.max_corner_miss_m > 0.02, "{}", m.max_corner_miss_m);
+    }
+
+    #[test]
+    fn never_reaching_the_first_corner_is_an_error() {
+        let r = letters_reference(2.0);
+        let far = fly(&r, [0.0, 0.0, 5.0], 0.0);
+        assert_eq!(path_metrics(&far, &r), Err(SummaryError::NeverStarted));
+        assert_eq!(
+            path_metrics(&far, &r[..1]),
+            Err(SummaryError::ShortReference)
+        );
+    }
+}
