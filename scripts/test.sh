@@ -1,5 +1,13 @@
 #!/usr/bin/env bash
-# Runs every test: Rust unit and integration tests, then the Python client tests.
+# Runs every test: formatting and lints, Rust unit and SITL integration tests, then the Python client
+# tests (real mavsdk and pymavlink against real plant + autopilot processes).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-cargo test --workspace --release
+start=$(date +%s)
+echo "== cargo fmt --check"; cargo fmt --all -- --check
+echo "== cargo clippy"; cargo clippy --workspace --all-targets -- -D warnings
+echo "== cargo test (unit + SITL integration)"; cargo test --workspace
+if [ -x scripts/python-tests.sh ]; then
+  echo "== python client tests"; ./scripts/setup-python.sh; ./scripts/python-tests.sh
+fi
+echo "== all tests passed in $(( $(date +%s) - start )) s"
