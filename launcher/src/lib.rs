@@ -4,9 +4,11 @@
 //!
 //! # Layout
 //! - [`mission_file`]: QGC `.plan` and WPL 110 `.waypoints` files, and the built-in letters mission.
+//! - [`plot`]: the demo PNG (top view and altitude), with the embedded font.
 //! - [`summary`]: flight metrics judged on the plant's truth log (cross-track, corner miss, altitude).
 //! - [`truth`]: reading the plant's truth log.
 
 pub mod mission_file;
+pub mod plot;
 pub mod summary;
 pub mod truth;
