@@ -58,6 +58,11 @@ fn point_segment(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> (f64, f64) {
     (dist2(p, [a[0] + t * dx, a[1] + t * dy]), t)
 }
 
+/// Horizontal distance from `p` to the polyline (infinite if it has fewer than 2 points).
+pub fn distance_to_polyline(p: [f64; 2], polyline: &[[f64; 3]]) -> f64 {
+    polyline.windows(2).map(|w| point_segment(p, xy(&w[0]), xy(&w[1])).0).fold(f64::INFINITY, f64::min)
+}
+
 fn xy(p: &[f64; 3]) -> [f64; 2] {
     [p[0], p[1]]
 }
@@ -108,9 +113,7 @@ pub fn path_metrics(
     let (mut sum_ct2, mut max_ct, mut sum_alt2) = (0.0, 0.0f64, 0.0);
     for s in stretch {
         let p = xy(&s.pos_enu_m);
-        let ct = (0..segs)
-            .map(|k| point_segment(p, xy(&reference[k]), xy(&reference[k + 1])).0)
-            .fold(f64::INFINITY, f64::min);
+        let ct = distance_to_polyline(p, reference);
         sum_ct2 += ct * ct;
         max_ct = max_ct.max(ct);
         // Progress: the current or one of the next two segments, nearest first; where strokes

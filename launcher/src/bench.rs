@@ -1,0 +1,85 @@
+//! `mpc-sitl bench`: the whole-flight benchmark. Flies the letters in lockstep N times and reports
+//! simulated seconds per wall second and the controller's step times.
+
+use crate::demo::{percentile, Controller};
+use crate::flight::{fly, FlightOptions};
+use serde::Serialize;
+use std::path::PathBuf;
+
+/// Options of `mpc-sitl bench`.
+#[derive(Clone, Debug, clap::Args)]
+pub struct BenchArgs {
+    /// How many flights.
+    #[arg(long, default_value_t = 3)]
+    pub runs: usize,
+    /// Position controller.
+    #[arg(long, value_enum, default_value_t = Controller::Linear)]
+    pub controller: Controller,
+    /// Folder for the truth logs and `bench.json`.
+    #[arg(long, default_value = "out/bench")]
+    pub out: PathBuf,
+}
+
+/// The benchmark's result.
+#[derive(Clone, Debug, Serialize)]
+pub struct BenchResult {
+    /// Which controller flew.
+    pub controller: Controller,
+    /// Flights.
+    pub runs: usize,
+    /// Simulated seconds per wall second, per flight.
+    pub speedup_per_run: Vec<f64>,
+    /// Median over flights of simulated s per wall s.
+    pub speedup_median: f64,
+    /// Controller step time over all flights, median, µs.
+    pub solve_us_p50: f64,
+    /// 99th percentile, µs.
+    pub solve_us_p99: f64,
+    /// Max, µs.
+    pub solve_us_max: f64,
+    /// Steps measured.
+    pub steps: usize,
+}
+
+/// Run the benchmark.
+pub async fn run(program: PathBuf, a: BenchArgs) -> Result<BenchResult, String> {
+    std::fs::create_dir_all(&a.out).map_err(|e| format!("creating {}: {e}", a.out.display()))?;
+    let mut speedups = Vec::new();
+    let mut solve = Vec::new();
+    for i in 0..a.runs {
+        let controller = if a.controller == Controller::Nonlinear { 1 } else { 0 };
+        let opts = FlightOptions {
+            mission: None,
+            scale: 1.0,
+            takeoff_alt_m: 2.0,
+            plant_args: vec![],
+            autopilot_args: vec!["--param".into(), format!("MPC_CONTROLLER={controller}")],
+            truth_log: a.out.join(format!("truth-{i}.csv")),
+            timeout_vehicle_s: 400.0,
+            progress: false,
+        };
+        let rec = fly(&program, &opts).await.map_err(|e| format!("run {i}: {e}"))?;
+        let s = rec.sim_s / rec.wall_s.max(1e-9);
+        println!("run {}/{}: {:.1} s simulated in {:.2} s wall = {:.0}x real time, {} controller steps", i + 1, a.runs, rec.sim_s, rec.wall_s, s, rec.solve_us.len());
+        speedups.push(s);
+        solve.extend(rec.solve_us);
+    }
+    let result = BenchResult {
+        controller: a.controller,
+        runs: a.runs,
+        speedup_median: percentile(&speedups, 50.0),
+        speedup_per_run: speedups,
+        solve_us_p50: percentile(&solve, 50.0),
+        solve_us_p99: percentile(&solve, 99.0),
+        solve_us_max: solve.iter().copied().fold(0.0, f64::max),
+        steps: solve.len(),
+    };
+    println!(
+        "whole flight ({:?}): median {:.0}x real time; controller step p50 {:.0} us, p99 {:.0} us, max {:.0} us over {} steps",
+        result.controller, result.speedup_median, result.solve_us_p50, result.solve_us_p99, result.solve_us_max, result.steps
+    );
+    let path = a.out.join("bench.json");
+    std::fs::write(&path, serde_json::to_string_pretty(&result).map_err(|e| e.to_string())?).map_err(|e| e.to_string())?;
+    println!("wrote {}", path.display());
+    Ok(result)
+}

@@ -1,0 +1,233 @@
+//! One mission flight through the real processes: start plant + autopilot, upload, arm, start,
+//! follow progress, wait for the landing and disarm, stop, and collect what the autopilot reported.
+//! The demo and the whole-flight benchmark both fly through here.
+
+use crate::mission_file::{self, MissionItem};
+use mavlink::common::{MavCmd, MavFrame, MavMessage};
+use num_traits::FromPrimitive;
+use quad_model::geo::GeoPoint;
+use sitl_harness::{Client, Item, Program, Sitl, SitlOptions};
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+/// What to fly and how.
+#[derive(Clone, Debug)]
+pub struct FlightOptions {
+    /// The mission (raw items); `None` flies the built-in letters.
+    pub mission: Option<Vec<MissionItem>>,
+    /// Letters scale when flying the built-in mission.
+    pub scale: f64,
+    /// Takeoff altitude of the built-in mission, m above home.
+    pub takeoff_alt_m: f64,
+    /// Extra plant arguments (disturbances, real time).
+    pub plant_args: Vec<String>,
+    /// Extra autopilot arguments (`--param NAME=VALUE`).
+    pub autopilot_args: Vec<String>,
+    /// Where the plant writes its truth log.
+    pub truth_log: PathBuf,
+    /// Give up after this much vehicle time, s.
+    pub timeout_vehicle_s: f64,
+    /// Print a status line about once per wall second.
+    pub progress: bool,
+}
+
+/// What one flight produced.
+#[derive(Clone, Debug)]
+pub struct FlightRecord {
+    /// The items uploaded.
+    pub items: Vec<MissionItem>,
+    /// Home, as the vehicle reported it.
+    pub home: GeoPoint,
+    /// Every controller solve time the autopilot reported (`MPC_SOLVEUS`), µs.
+    pub solve_us: Vec<f64>,
+    /// Last extra-mass estimate (`MPC_MASS`), kg.
+    pub mass_est_kg: Option<f64>,
+    /// Last soft-constraint count (`MPC_SOFT`).
+    pub softened: Option<f64>,
+    /// Last fallback count (`MPC_FALLBK`).
+    pub fallbacks: Option<f64>,
+    /// Vehicle time flown, s.
+    pub sim_s: f64,
+    /// Wall time of the flight (arming to disarm), s.
+    pub wall_s: f64,
+    /// The truth log written by the plant.
+    pub truth_log: PathBuf,
+    /// STATUSTEXTs the vehicle sent.
+    pub texts: Vec<String>,
+}
+
+/// Why a flight failed.
+#[derive(Debug, thiserror::Error)]
+pub enum FlightError {
+    /// Starting the processes failed.
+    #[error(transparent)]
+    Harness(#[from] sitl_harness::HarnessError),
+    /// The vehicle refused or did not answer.
+    #[error(transparent)]
+    Client(#[from] sitl_harness::ClientError),
+    /// The mission upload was refused.
+    #[error("mission upload refused: {0}")]
+    Upload(String),
+    /// A mission item has a frame or command the wire does not know.
+    #[error("mission item {0}: unknown frame or command")]
+    BadItem(usize),
+}
+
+fn to_wire(items: &[MissionItem]) -> Result<Vec<Item>, FlightError> {
+    items
+        .iter()
+        .enumerate()
+        .map(|(i, it)| {
+            Ok(Item {
+                seq: i as u16,
+                frame: MavFrame::from_u8(it.frame).ok_or(FlightError::BadItem(i))?,
+                command: MavCmd::from_u16(it.command).ok_or(FlightError::BadItem(i))?,
+                current: (i == 0) as u8,
+                autocontinue: it.autocontinue as u8,
+                params: it.params,
+                x: it.x,
+                y: it.y,
+                z: it.z,
+            })
+        })
+        .collect()
+}
+
+fn named_value(msg: &MavMessage) -> Option<(String, f64)> {
+    match msg {
+        MavMessage::NAMED_VALUE_FLOAT(n) => Some((sitl_harness::client::text_of(&n.name), n.value as f64)),
+        _ => None,
+    }
+}
+
+/// Fly one mission end to end. `program` runs the plant and the autopilot (`mpc-sitl plant|autopilot`).
+pub async fn fly(program: &PathBuf, opts: &FlightOptions) -> Result<FlightRecord, FlightError> {
+    let mut sitl_opts = SitlOptions::new(Program::new(program, &["plant"]), Program::new(program, &["autopilot"]));
+    sitl_opts.plant_args = opts.plant_args.clone();
+    sitl_opts.autopilot_args = opts.autopilot_args.clone();
+    sitl_opts.truth_log = Some(opts.truth_log.clone());
+    let mut sitl = Sitl::start(sitl_opts).await?;
+    let client = sitl.mavsdk_client().expect("a fresh Sitl has its MAVSDK socket");
+    let result = fly_with(&client, opts).await;
+    drop(client);
+    let truth_log = sitl.stop().await;
+    result.map(|mut r| {
+        r.truth_log = truth_log;
+        r
+    })
+}
+
+async fn fly_with(client: &Client, opts: &FlightOptions) -> Result<FlightRecord, FlightError> {
+    let mut rx = client.subscribe();
+    client.wait_heartbeat(Duration::from_secs(30)).await?;
+    let h = client.home().await?;
+    let home = GeoPoint { lat_deg: h.latitude as f64 * 1e-7, lon_deg: h.longitude as f64 * 1e-7, alt_m: h.altitude as f64 * 1e-3 };
+    let items = match &opts.mission {
+        Some(items) => items.clone(),
+        None => mission_file::letters_mission(&home, opts.scale, opts.takeoff_alt_m),
+    };
+    let polyline = mission_file::reference_polyline(&items, &home);
+    if let Err(r) = client.upload_mission(&to_wire(&items)?).await? {
+        return Err(FlightError::Upload(format!("{r:?}")));
+    }
+    // Pre-arm checks need the plant link and a state estimate: wait until the vehicle says armable.
+    client
+        .wait_until(60.0, Duration::from_secs(60), "vehicle armable", |c| {
+            matches!(c.latest(1), Some(MavMessage::SYS_STATUS(s)) if s.onboard_control_sensors_health.bits() & (1 << 28) != 0)
+        })
+        .await?;
+    client.arm().await?;
+    client.start_mission().await?;
+    let wall0 = Instant::now();
+    let t0 = client.vehicle_time_s().unwrap_or(0.0);
+    let mut rec = FlightRecord {
+        items: items.clone(),
+        home,
+        solve_us: Vec::new(),
+        mass_est_kg: None,
+        softened: None,
+        fallbacks: None,
+        sim_s: 0.0,
+        wall_s: 0.0,
+        truth_log: opts.truth_log.clone(),
+        texts: Vec::new(),
+    };
+    let mut next_print = Instant::now();
+    loop {
+        let msg = tokio::time::timeout(Duration::from_secs(10), rx.recv()).await;
+        let now_s = client.vehicle_time_s().unwrap_or(t0);
+        match msg {
+            Ok(Ok(m)) => {
+                if let Some((name, v)) = named_value(&m.msg) {
+                    match name.as_str() {
+                        "MPC_SOLVEUS" => rec.solve_us.push(v),
+                        "MPC_MASS" => rec.mass_est_kg = Some(v),
+                        "MPC_SOFT" => rec.softened = Some(v),
+                        "MPC_FALLBK" => rec.fallbacks = Some(v),
+                        _ => {}
+                    }
+                }
+                if let MavMessage::STATUSTEXT(s) = &m.msg {
+                    let text = sitl_harness::client::text_of(&s.text);
+                    if opts.progress {
+                        println!("  vehicle: {text}");
+                    }
+                    rec.texts.push(text);
+                }
+            }
+            Ok(Err(tokio::sync::broadcast::error::RecvError::Lagged(_))) => {}
+            Ok(Err(_)) | Err(_) => return Err(sitl_harness::ClientError::Timeout("telemetry stopped".into()).into()),
+        }
+        if opts.progress && Instant::now() >= next_print {
+            next_print += Duration::from_secs(1);
+            println!("{}", status_line(client, now_s - t0, &home, &polyline, items.len()));
+        }
+        if now_s - t0 > 1.0 && !client.armed() {
+            break;
+        }
+        if now_s - t0 > opts.timeout_vehicle_s {
+            return Err(sitl_harness::ClientError::Timeout(format!("mission not done after {} s vehicle time", opts.timeout_vehicle_s)).into());
+        }
+    }
+    rec.sim_s = client.vehicle_time_s().unwrap_or(t0) - t0;
+    rec.wall_s = wall0.elapsed().as_secs_f64();
+    Ok(rec)
+}
+
+/// One line: vehicle time, mode, mission item, position, distance to the reference polyline.
+fn status_line(client: &Client, t_s: f64, home: &GeoPoint, polyline: &[[f64; 3]], n_items: usize) -> String {
+    let mode = match client.px4_mode() {
+        Some((4, 2)) => "TAKEOFF",
+        Some((4, 3)) => "HOLD",
+        Some((4, 4)) => "MISSION",
+        Some((4, 5)) => "RTL",
+        Some((4, 6)) => "LAND",
+        Some((4, 1)) => "READY",
+        _ => "-",
+    };
+    let seq = match client.latest(42) {
+        Some(MavMessage::MISSION_CURRENT(m)) => m.seq as i64,
+        _ => -1,
+    };
+    let pos = match client.latest(33) {
+        Some(MavMessage::GLOBAL_POSITION_INT(g)) => {
+            let p = GeoPoint { lat_deg: g.lat as f64 * 1e-7, lon_deg: g.lon as f64 * 1e-7, alt_m: g.alt as f64 * 1e-3 };
+            Some(p.to_local_enu(home))
+        }
+        _ => None,
+    };
+    match pos {
+        Some(p) => {
+            let err = crate::summary::distance_to_polyline([p[0], p[1]], polyline);
+            format!(
+                "t={t_s:6.1}s {mode:8} item {:>2}/{n_items}  pos E{:6.2} N{:6.2} U{:5.2} m  off-path {:5.1} cm",
+                seq + 1,
+                p[0],
+                p[1],
+                p[2],
+                err * 100.0
+            )
+        }
+        None => format!("t={t_s:6.1}s {mode:8} item {:>2}/{n_items}", seq + 1),
+    }
+}

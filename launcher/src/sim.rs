@@ -1,0 +1,114 @@
+//! `mpc-sitl sim`: plant + autopilot in real time on the standard ports, for any client
+//! (MAVSDK scripts on 14540+K, QGroundControl / MAVProxy / pymavlink on 14550), until interrupted.
+
+use std::path::PathBuf;
+use std::process::Stdio;
+use tokio::io::{AsyncBufReadExt, BufReader};
+use tokio::process::{Child, Command};
+
+/// Options of `mpc-sitl sim`.
+#[derive(Clone, Debug, clap::Args)]
+pub struct SimArgs {
+    /// First vehicle's instance K (system id 1+K, MAVSDK port 14540+K, plant port 4560+K).
+    #[arg(long, default_value_t = 0)]
+    pub instance: u16,
+    /// How many vehicles (instances K, K+1, ...).
+    #[arg(long, default_value_t = 1)]
+    pub count: u16,
+    /// Simulation speed factor (1 = real time).
+    #[arg(long, default_value_t = 1.0)]
+    pub speed: f64,
+    /// Run in lockstep instead of real time (as fast as the processes go; for clients that wait on
+    /// vehicle time).
+    #[arg(long)]
+    pub lockstep: bool,
+    /// Extra payload added to the plant, kg.
+    #[arg(long)]
+    pub payload_kg: Option<f64>,
+    /// When the payload is added, simulated s.
+    #[arg(long, default_value_t = 0.0)]
+    pub payload_at: f64,
+    /// Thrust bias added to every rotor.
+    #[arg(long)]
+    pub bias: Option<f64>,
+    /// When the bias starts, simulated s.
+    #[arg(long, default_value_t = 0.0)]
+    pub bias_at: f64,
+    /// Folder for the truth logs (`truth-K.csv`).
+    #[arg(long, default_value = "out/sim")]
+    pub out: PathBuf,
+    /// Extra autopilot arguments, e.g. `--autopilot-arg=--param --autopilot-arg=MPC_CONTROLLER=1`.
+    #[arg(long = "autopilot-arg", allow_hyphen_values = true)]
+    pub autopilot_args: Vec<String>,
+}
+
+async fn spawn(program: &PathBuf, args: Vec<String>, prefix: &'static str) -> Result<(Child, String), String> {
+    let mut child = Command::new(program)
+        .args(&args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::inherit())
+        .kill_on_drop(true)
+        .spawn()
+        .map_err(|e| format!("starting {}: {e}", program.display()))?;
+    let stdout = child.stdout.take().ok_or("no stdout")?;
+    let mut lines = BufReader::new(stdout).lines();
+    let line = loop {
+        match lines.next_line().await {
+            Ok(Some(l)) if l.starts_with(prefix) => break l,
+            Ok(Some(_)) => continue,
+            _ => return Err(format!("{} {} exited before it listened", program.display(), args.join(" "))),
+        }
+    };
+    tokio::spawn(async move { while let Ok(Some(l)) = lines.next_line().await {
+        println!("{l}");
+    } });
+    Ok((child, line))
+}
+
+async fn terminate(child: &mut Child) {
+    if let Some(pid) = child.id() {
+        let _ = std::process::Command::new("kill").arg("-TERM").arg(pid.to_string()).status();
+        if tokio::time::timeout(std::time::Duration::from_secs(5), child.wait()).await.is_ok() {
+            return;
+        }
+    }
+    let _ = child.kill().await;
+}
+
+/// Run the simulator until ctrl-c.
+pub async fn run(program: PathBuf, a: SimArgs) -> Result<(), String> {
+    std::fs::create_dir_all(&a.out).map_err(|e| format!("creating {}: {e}", a.out.display()))?;
+    let mut children = Vec::new();
+    for k in a.instance..a.instance + a.count {
+        let mut pargs: Vec<String> = vec!["plant".into(), "--instance".into(), k.to_string()];
+        pargs.extend(["--truth-log".into(), a.out.join(format!("truth-{k}.csv")).display().to_string()]);
+        if !a.lockstep {
+            pargs.extend(["--realtime".into(), "--speed".into(), a.speed.to_string()]);
+        }
+        if let Some(m) = a.payload_kg {
+            pargs.extend(["--payload-kg".into(), m.to_string(), "--payload-at".into(), a.payload_at.to_string()]);
+        }
+        if let Some(b) = a.bias {
+            pargs.extend(["--bias".into(), b.to_string(), "--bias-at".into(), a.bias_at.to_string()]);
+        }
+        let (plant, pl) = spawn(&program, pargs, "sitl-plant listening").await?;
+        let mut aargs: Vec<String> = vec!["autopilot".into(), "--instance".into(), k.to_string()];
+        aargs.extend(a.autopilot_args.iter().cloned());
+        let (autopilot, al) = spawn(&program, aargs, "autopilot listening").await?;
+        println!("vehicle {k}: system id {}", k + 1);
+        println!("  MAVSDK:          udpin://0.0.0.0:{}   (mavsdk System().connect)", 14540 + k);
+        println!("  ground stations: UDP 14550 (QGroundControl, MAVProxy --master=udpin:0.0.0.0:14550, pymavlink udpin:0.0.0.0:14550)");
+        println!("  {pl}");
+        println!("  {al}");
+        children.push(plant);
+        children.push(autopilot);
+    }
+    println!("simulator running ({}); ctrl-c to stop", if a.lockstep { "lockstep".to_string() } else { format!("real time x{}", a.speed) });
+    let _ = tokio::signal::ctrl_c().await;
+    println!("stopping");
+    for c in children.iter_mut().rev() {
+        terminate(c).await;
+    }
+    Ok(())
+}
