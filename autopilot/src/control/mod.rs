@@ -4,11 +4,21 @@
 //! [`CascadeConfig`], then `step`ped every control period with the state estimate and the
 //! reference over the horizon) and its [`ControlOutput`].
 
+pub mod cascade;
+pub mod invariant;
 pub mod lqr;
 pub mod nmpc;
+pub mod observer;
+pub mod polytope;
+pub mod qp;
+pub mod subsystem;
+pub mod target;
 
-use nalgebra::{DMatrix, DVector, Vector3};
-use quad_model::{recombine, trim_input, Axis, Input4, Params, State12, Subsystem};
+pub use cascade::{Cascade, Diagnostics};
+pub use subsystem::StepPath;
+
+use nalgebra::Vector3;
+use quad_model::{Axis, Input4};
 
 /// One point of the reference trajectory: where the vehicle should be at one sample time.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -32,6 +42,49 @@ pub struct CascadeConfig {
     pub r: [f64; 4],
     /// Poles of the z disturbance observer (discrete, inside the unit circle).
     pub observer_poles: [f64; 3],
+    /// Offset-free z: estimate the rotor-unit disturbance (bias, payload) and cancel it.
+    pub offset_free_z: bool,
+    /// The same mechanism for x and y (constant moment disturbances); off by default.
+    pub offset_free_xy: bool,
+    /// Poles of the x / y observers (augmented state of 5).
+    pub observer_poles_xy: [f64; 5],
+    /// Terminal-set input tightening per axis, rotor units: room for the target input `-d`.
+    pub terminal_input_margin: [f64; 4],
+    /// Use the exact unconstrained shortcut when it meets every constraint.
+    pub shortcut: bool,
+    /// Solver time limit as a fraction of `ts_s`.
+    pub solver_time_fraction: f64,
+}
+
+impl CascadeConfig {
+    /// Check ranges (the QPs are built only from a valid configuration).
+    pub fn validate(&self) -> Result<(), ControlError> {
+        let bad = |m: &str| Err(ControlError::Config(m.into()));
+        if !(self.ts_s > 0.0 && self.ts_s <= 1.0) {
+            return bad("ts_s must be in (0, 1] s");
+        }
+        if !(1..=400).contains(&self.horizon) {
+            return bad("horizon must be 1..=400 input moves");
+        }
+        for axis in Axis::ALL {
+            let i = axis.index();
+            if self.q_diag[i].len() != axis.states().len() {
+                return bad("q_diag needs one weight per subsystem state");
+            }
+            if self.r[i].is_nan() || self.r[i] <= 0.0 {
+                return bad("r must be positive");
+            }
+            let (lo, hi) = axis.input_box();
+            let m = self.terminal_input_margin[i];
+            if !(m >= 0.0 && lo + m < 0.0 && hi - m > 0.0) {
+                return bad("terminal_input_margin must leave the origin inside the input box");
+            }
+        }
+        if !(self.solver_time_fraction > 0.0 && self.solver_time_fraction < 1.0) {
+            return bad("solver_time_fraction must be in (0, 1)");
+        }
+        Ok(())
+    }
 }
 
 impl Default for CascadeConfig {
@@ -42,6 +95,12 @@ impl Default for CascadeConfig {
             q_diag: [vec![1.0; 4], vec![1.0; 4], vec![1.0; 2], vec![1.0; 2]],
             r: [10.0; 4],
             observer_poles: [0.5, 0.6, 0.7],
+            offset_free_z: true,
+            offset_free_xy: false,
+            observer_poles_xy: [0.5, 0.55, 0.6, 0.65, 0.7],
+            terminal_input_margin: [0.0, 0.0, 0.1, 0.0],
+            shortcut: true,
+            solver_time_fraction: 0.5,
         }
     }
 }
@@ -59,17 +118,6 @@ pub struct ControlOutput {
     pub fallback: bool,
 }
 
-/// The four decoupled controllers and their recombination.
-///
-/// This first version is the unconstrained LQR of each subsystem around the reference's first
-/// point; the constrained MPC with terminal sets replaces it behind the same interface.
-#[derive(Clone, Debug)]
-pub struct Cascade {
-    config: CascadeConfig,
-    params: Params,
-    gains: [DMatrix<f64>; 4],
-}
-
 /// Errors building the controller.
 #[derive(Debug, thiserror::Error)]
 pub enum ControlError {
@@ -79,67 +127,13 @@ pub enum ControlError {
     /// A configuration value is out of range.
     #[error("invalid configuration: {0}")]
     Config(String),
-}
-
-impl Cascade {
-    /// Build every controller once (allocation happens here, not in `step`).
-    pub fn new(config: &CascadeConfig) -> Result<Self, ControlError> {
-        if !(config.ts_s > 0.0 && config.horizon >= 1) {
-            return Err(ControlError::Config(
-                "ts_s > 0 and horizon >= 1 required".into(),
-            ));
-        }
-        let params = Params::nominal();
-        let mut gains: [DMatrix<f64>; 4] = Default::default();
-        for axis in Axis::ALL {
-            let (ad, bd) = Subsystem::at_hover(&params, axis).discrete(config.ts_s);
-            let q =
-                DMatrix::from_diagonal(&DVector::from_column_slice(&config.q_diag[axis.index()]));
-            let r = DMatrix::from_element(1, 1, config.r[axis.index()]);
-            let sol = lqr::dare(&ad, &bd, &q, &r).ok_or(ControlError::Riccati(axis))?;
-            gains[axis.index()] = sol.k;
-        }
-        Ok(Self {
-            config: config.clone(),
-            params,
-            gains,
-        })
-    }
-
-    /// The configuration this cascade was built with.
-    pub fn config(&self) -> &CascadeConfig {
-        &self.config
-    }
-
-    /// One control step: `x_est` is the 12-state estimate, `reference` holds the reference at
-    /// `now + k Ts` for k = 0..=N (shorter slices repeat their last point).
-    pub fn step(&mut self, _now_s: f64, x_est: &State12, reference: &[RefPoint]) -> ControlOutput {
-        let r0 = reference.first().copied().unwrap_or(RefPoint {
-            pos_enu_m: Vector3::zeros(),
-            yaw_rad: 0.0,
-        });
-        let target = [
-            r0.pos_enu_m[0],
-            r0.pos_enu_m[1],
-            r0.pos_enu_m[2],
-            r0.yaw_rad,
-        ];
-        let mut w = [0.0; 4];
-        for axis in Axis::ALL {
-            let i = axis.index();
-            let s = axis.states();
-            let mut dx = DVector::from_iterator(s.len(), s.iter().map(|&k| x_est[k]));
-            dx[axis.output_index()] -= target[i];
-            let (lo, hi) = axis.input_box();
-            w[i] = (-(&self.gains[i] * dx)[0]).clamp(lo, hi);
-        }
-        let u = recombine(&trim_input(&self.params), &w)
-            .map(|v| v.clamp(self.params.u_min, self.params.u_max));
-        ControlOutput {
-            u,
-            extra_mass_kg: None,
-            softened: 0,
-            fallback: false,
-        }
-    }
+    /// The terminal set could not be computed.
+    #[error("terminal set for {0:?}: {1}")]
+    TerminalSet(Axis, invariant::InvariantError),
+    /// The QP could not be set up.
+    #[error("QP for {0:?}: {1}")]
+    Qp(Axis, qp::QpError),
+    /// The disturbance observer could not be built.
+    #[error("observer for {0:?}: {1}")]
+    Observer(Axis, observer::ObserverError),
 }

@@ -1,0 +1,230 @@
+//! The cascade: the four subsystem MPCs, their disturbance observers and the recombination into
+//! rotor commands, in one allocation-free `step`.
+
+use super::observer::{extra_mass_kg, DisturbanceObserver};
+use super::subsystem::{StepPath, SubsystemMpc, SubsystemSetup};
+use super::{CascadeConfig, ControlError, ControlOutput, RefPoint};
+use quad_model::{recombine, trim_input, Axis, Params, State12, Subsystem};
+use std::f64::consts::PI;
+
+/// Telemetry of the controller: the latest step and running counts since build or `reset`.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Diagnostics {
+    /// Disturbance estimate per axis [x, y, z, yaw] in rotor units (0 where offset-free is off).
+    pub disturbance: [f64; 4],
+    /// Extra mass equivalent to the z disturbance, kg (`None` while offset-free z is off or unseeded).
+    pub extra_mass_kg: Option<f64>,
+    /// Virtual inputs of the last step [w_x, w_y, w_z, w_yaw], rotor units.
+    pub w: [f64; 4],
+    /// QP iterations of the last step per axis (0 on the shortcut).
+    pub qp_iterations: [u32; 4],
+    /// How each axis found its input in the last step (`None` before the first step).
+    pub path: [Option<StepPath>; 4],
+    /// Steps since build or reset.
+    pub steps: u64,
+    /// Subsystem solves answered by the unconstrained shortcut.
+    pub shortcut_count: u64,
+    /// Subsystem solves that fell back to saturated LQR.
+    pub fallback_count: u64,
+    /// Soft-constraint activations summed over all solves.
+    pub softened_count: u64,
+}
+
+/// The four decoupled MPCs and their recombination.
+#[derive(Debug)]
+pub struct Cascade {
+    config: CascadeConfig,
+    params: Params,
+    mpc: Vec<SubsystemMpc>,
+    observers: Vec<Option<DisturbanceObserver>>,
+    /// Output reference per axis at the N+1 nodes.
+    refs: Vec<Vec<f64>>,
+    x_sub: [[f64; 4]; 4],
+    diagnostics: Diagnostics,
+}
+
+impl Clone for Cascade {
+    /// Rebuilds from the configuration (deterministic, so it cannot fail where `new` succeeded)
+    /// and copies the running state.
+    fn clone(&self) -> Self {
+        let mut c = Cascade::new(&self.config).expect("configuration was valid when built");
+        c.observers.clone_from(&self.observers);
+        c.diagnostics = self.diagnostics.clone();
+        c
+    }
+}
+
+impl Cascade {
+    /// Build every controller once (allocation and the terminal sets happen here, not in `step`).
+    pub fn new(config: &CascadeConfig) -> Result<Self, ControlError> {
+        config.validate()?;
+        let params = Params::nominal();
+        let mut mpc = Vec::with_capacity(4);
+        let mut observers = Vec::with_capacity(4);
+        for axis in Axis::ALL {
+            let i = axis.index();
+            let setup = SubsystemSetup {
+                axis,
+                ts_s: config.ts_s,
+                horizon: config.horizon,
+                q_diag: config.q_diag[i].clone(),
+                r: config.r[i],
+                terminal_input_margin: config.terminal_input_margin[i],
+                time_limit_s: config.solver_time_fraction * config.ts_s,
+            };
+            let mut m = SubsystemMpc::new(&setup)?;
+            m.shortcut_enabled = config.shortcut;
+            mpc.push(m);
+            let poles: Option<&[f64]> = match axis {
+                Axis::Z if config.offset_free_z => Some(&config.observer_poles),
+                Axis::X | Axis::Y if config.offset_free_xy => Some(&config.observer_poles_xy),
+                Axis::X | Axis::Y | Axis::Z | Axis::Yaw => None,
+            };
+            let obs = match poles {
+                Some(p) => {
+                    let (a, b) = Subsystem::at_hover(&params, axis).discrete(config.ts_s);
+                    Some(
+                        DisturbanceObserver::new(&a, &b, axis.output_index(), p)
+                            .map_err(|e| ControlError::Observer(axis, e))?,
+                    )
+                }
+                None => None,
+            };
+            observers.push(obs);
+        }
+        Ok(Self {
+            config: config.clone(),
+            params,
+            mpc,
+            observers,
+            refs: vec![vec![0.0; config.horizon + 1]; 4],
+            x_sub: [[0.0; 4]; 4],
+            diagnostics: Diagnostics::default(),
+        })
+    }
+
+    /// The configuration this cascade was built with.
+    pub fn config(&self) -> &CascadeConfig {
+        &self.config
+    }
+
+    /// Telemetry of the last step and the running counts.
+    pub fn diagnostics(&self) -> &Diagnostics {
+        &self.diagnostics
+    }
+
+    /// One subsystem's controller (terminal set, gains), for telemetry, figures and tests.
+    pub fn subsystem(&self, axis: Axis) -> &SubsystemMpc {
+        &self.mpc[axis.index()]
+    }
+
+    /// Turn the exact unconstrained shortcut on or off (off: every step solves the four QPs).
+    pub fn set_shortcut(&mut self, enabled: bool) {
+        for m in &mut self.mpc {
+            m.shortcut_enabled = enabled;
+        }
+    }
+
+    /// Forget the disturbance estimates and counts and seed the observers from `x` (re-arm,
+    /// controller switch).
+    pub fn reset(&mut self, x: &State12) {
+        for axis in Axis::ALL {
+            let i = axis.index();
+            self.load_sub(axis, x);
+            let n = axis.states().len();
+            if let Some(o) = &mut self.observers[i] {
+                o.reset(&self.x_sub[i][..n]);
+            }
+        }
+        self.diagnostics = Diagnostics::default();
+    }
+
+    fn load_sub(&mut self, axis: Axis, x: &State12) {
+        for (j, &s) in axis.states().iter().enumerate() {
+            self.x_sub[axis.index()][j] = x[s];
+        }
+    }
+
+    /// Output references per axis from the reference slice (shorter slices repeat their last
+    /// point; an empty slice holds the current position and heading). Yaw is unwrapped to the
+    /// branch nearest the current heading.
+    fn load_refs(&mut self, x_est: &State12, reference: &[RefPoint]) {
+        let nodes = self.config.horizon + 1;
+        let mut prev_yaw = x_est[quad_model::ix::YAW];
+        for k in 0..nodes {
+            let (p, yaw) = match reference.get(k.min(reference.len().saturating_sub(1))) {
+                Some(r) => (r.pos_enu_m, r.yaw_rad),
+                None => (x_est.fixed_rows::<3>(quad_model::ix::X).into(), prev_yaw),
+            };
+            self.refs[0][k] = p[0];
+            self.refs[1][k] = p[1];
+            self.refs[2][k] = p[2];
+            let yaw = prev_yaw + wrap_pi(yaw - prev_yaw);
+            self.refs[3][k] = yaw;
+            prev_yaw = yaw;
+        }
+    }
+
+    /// One control step: `x_est` is the 12-state estimate, `reference` holds the reference at
+    /// `now + k Ts` for k = 0..=N (shorter slices repeat their last point). No allocation.
+    pub fn step(&mut self, _now_s: f64, x_est: &State12, reference: &[RefPoint]) -> ControlOutput {
+        self.load_refs(x_est, reference);
+        let mut w = [0.0; 4];
+        let mut softened = 0;
+        let mut fallback = false;
+        let d = &mut self.diagnostics;
+        d.steps += 1;
+        for axis in Axis::ALL {
+            let i = axis.index();
+            let n = axis.states().len();
+            for (j, &s) in axis.states().iter().enumerate() {
+                self.x_sub[i][j] = x_est[s];
+            }
+            let x0 = &self.x_sub[i][..n];
+            let dist = match &mut self.observers[i] {
+                Some(o) => {
+                    if !o.initialised() {
+                        o.reset(x0);
+                    }
+                    o.disturbance()
+                }
+                None => 0.0,
+            };
+            let out = self.mpc[i].step(x0, &self.refs[i], dist);
+            w[i] = out.w;
+            softened += out.softened;
+            d.softened_count += u64::from(out.softened);
+            match out.path {
+                StepPath::Shortcut => d.shortcut_count += 1,
+                StepPath::Fallback(_) => {
+                    d.fallback_count += 1;
+                    fallback = true;
+                }
+                StepPath::Qp(_) => {}
+            }
+            d.path[i] = Some(out.path);
+            d.qp_iterations[i] = out.iterations;
+            d.disturbance[i] = dist;
+            if let Some(o) = &mut self.observers[i] {
+                o.update(out.w, x0[axis.output_index()]);
+            }
+        }
+        d.w = w;
+        let mass = self.observers[Axis::Z.index()]
+            .as_ref()
+            .map(|o| extra_mass_kg(o.disturbance(), self.params.k_f_n, self.params.g_m_s2));
+        d.extra_mass_kg = mass;
+        let u = recombine(&trim_input(&self.params), &w)
+            .map(|v| v.clamp(self.params.u_min, self.params.u_max));
+        ControlOutput {
+            u,
+            extra_mass_kg: mass,
+            softened,
+            fallback,
+        }
+    }
+}
+
+fn wrap_pi(a: f64) -> f64 {
+    (a + PI).rem_euclid(2.0 * PI) - PI
+}

@@ -1,0 +1,491 @@
+//! The MPC of one subsystem: a sparse QP over the whole horizon, built once, re-solved with new
+//! vectors each step, with the exact unconstrained shortcut in front of it.
+//!
+//! Decision vector `z = [x_0 .. x_N, w_0 .. w_{N-1}, s_1 .. s_N, s_T]`: N+1 state nodes, N input
+//! moves (N counts input moves), one tilt slack per predicted node (x and y only) and one slack
+//! for the terminal set. Cost
+//! `Σ_{k<N} |x_k - xr_k|²_Q + R (w_k - wr_k)² + |x_N - xr_N|²_P + ρ Σ s + ε Σ s²`
+//! with P the DARE solution. Constraints: `x_0 = x̂`, `x_{k+1} = A x_k + B (w_k + d)`, the input
+//! box (hard: always satisfiable), `|tilt_k| <= 0.035 + s_k` (k >= 1) and the terminal set
+//! `H (x_N - xr_N) <= h + s_T`. The L1 weight ρ exceeds every multiplier met in practice, so the
+//! slacks stay zero whenever the hard problem is feasible (exact penalty); a nonzero slack is
+//! counted as a softening.
+
+use super::invariant::{lqr_constraint_set, maximal_invariant_set, InvariantSet};
+use super::lqr::dare;
+use super::polytope::{state_constraints, Polytope};
+use super::qp::{loop_settings, Qp, QpError, QpOutcome, Triplets};
+use super::target::TargetMap;
+use super::ControlError;
+use nalgebra::{DMatrix, DVector};
+use quad_model::{Axis, Params, Subsystem};
+
+/// Linear weight of the slacks (exact penalty).
+const SLACK_L1: f64 = 1e5;
+/// Small quadratic weight of the slacks (keeps the KKT system regular).
+const SLACK_L2: f64 = 1.0;
+/// A slack above this counts as a softened constraint.
+const SLACK_ACTIVE: f64 = 1e-6;
+
+/// Setup of one subsystem MPC.
+#[derive(Clone, Debug)]
+pub struct SubsystemSetup {
+    /// Which subsystem.
+    pub axis: Axis,
+    /// Control period, s.
+    pub ts_s: f64,
+    /// Input moves N.
+    pub horizon: usize,
+    /// Diagonal state weights.
+    pub q_diag: Vec<f64>,
+    /// Input weight.
+    pub r: f64,
+    /// Terminal-set input tightening (room for the disturbance target `u_s = -d`), rotor units.
+    pub terminal_input_margin: f64,
+    /// Clarabel time limit, s.
+    pub time_limit_s: f64,
+}
+
+/// How the last step's input was found.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StepPath {
+    /// The unconstrained optimum met every constraint: no solver call.
+    Shortcut,
+    /// The QP was solved.
+    Qp(QpOutcome),
+    /// The QP failed: saturated LQR.
+    Fallback(QpOutcome),
+}
+
+/// One step's result for one subsystem.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SubsystemStep {
+    /// Virtual input to apply, rotor units.
+    pub w: f64,
+    /// How it was found.
+    pub path: StepPath,
+    /// Number of active slacks in the solution.
+    pub softened: u32,
+    /// Solver iterations (0 on the shortcut).
+    pub iterations: u32,
+}
+
+/// One subsystem's controller.
+#[derive(Debug)]
+pub struct SubsystemMpc {
+    setup: SubsystemSetup,
+    n: usize,
+    a: Vec<f64>,
+    b: Vec<f64>,
+    /// Q diagonal, DARE P (row-major), LQR K (u = -Kx).
+    q: Vec<f64>,
+    p: Vec<f64>,
+    k: Vec<f64>,
+    /// Terminal set in delta coordinates and how it was found.
+    terminal: InvariantSet,
+    tilt: Option<(usize, f64, f64)>,
+    targets: TargetMap,
+    qp: Qp,
+    layout: Layout,
+    q_vec: Vec<f64>,
+    b_vec: Vec<f64>,
+    // trajectory and shortcut work buffers
+    xr: Vec<f64>,
+    ur: Vec<f64>,
+    lin: Vec<f64>,
+    ff: Vec<f64>,
+    xpred: Vec<f64>,
+    tmp: Vec<f64>,
+    /// When false the QP is always solved (for tests and the benchmark of the QP alone).
+    pub shortcut_enabled: bool,
+}
+
+#[derive(Clone, Copy, Debug)]
+struct Layout {
+    n: usize,
+    horizon: usize,
+    u0: usize,
+    s0: usize,
+    st: usize,
+    n_vars: usize,
+    n_eq: usize,
+    row_u: usize,
+    row_tilt: usize,
+    row_term: usize,
+}
+
+impl Layout {
+    fn x(&self, k: usize, i: usize) -> usize {
+        k * self.n + i
+    }
+}
+
+impl SubsystemMpc {
+    /// Build the terminal ingredients and the QP (all allocation happens here).
+    pub fn new(setup: &SubsystemSetup) -> Result<Self, ControlError> {
+        let axis = setup.axis;
+        let sub = Subsystem::at_hover(&Params::nominal(), axis);
+        let (ad, bd) = sub.discrete(setup.ts_s);
+        let n = ad.nrows();
+        if setup.q_diag.len() != n
+            || setup.q_diag.iter().any(|&q| q.is_nan() || q < 0.0)
+            || setup.r.is_nan()
+            || setup.r <= 0.0
+        {
+            return Err(ControlError::Config(format!(
+                "{axis:?}: {n} non-negative state weights and r > 0 required"
+            )));
+        }
+        let qm = DMatrix::from_diagonal(&DVector::from_column_slice(&setup.q_diag));
+        let rm = DMatrix::from_element(1, 1, setup.r);
+        let sol = dare(&ad, &bd, &qm, &rm).ok_or(ControlError::Riccati(axis))?;
+        if sol.residual > 1e-6 * sol.p.amax().max(1.0) {
+            return Err(ControlError::Riccati(axis));
+        }
+        let (lo, hi) = axis.input_box();
+        let m = setup.terminal_input_margin;
+        let input = Polytope::from_bounds(1, &[(0, lo + m, hi - m)]);
+        let cons = lqr_constraint_set(&state_constraints(axis), &input, &sol.k);
+        let a_cl = &ad - &bd * &sol.k;
+        let terminal = maximal_invariant_set(&a_cl, &cons, 500)
+            .map_err(|e| ControlError::TerminalSet(axis, e))?;
+        let targets = TargetMap::new(axis, &ad, &bd, &sub.a, setup.ts_s)
+            .ok_or_else(|| ControlError::Config(format!("{axis:?}: no steady-state target")))?;
+        let tilt = axis.state_bounds().first().copied();
+        let layout = layout(n, setup.horizon, tilt.is_some());
+        let (p_upper, a_trip, q_vec, b_vec) = build_qp(
+            &layout,
+            &ad,
+            &bd,
+            &setup.q_diag,
+            setup.r,
+            &sol.p,
+            &terminal.set,
+            tilt,
+            axis.input_box(),
+        );
+        let qp = Qp::new(
+            layout.n_vars,
+            &p_upper,
+            &q_vec,
+            &a_trip,
+            &b_vec,
+            layout.n_eq,
+            loop_settings(setup.time_limit_s),
+        )
+        .map_err(|e| ControlError::Qp(axis, e))?;
+        let nodes = setup.horizon + 1;
+        Ok(Self {
+            setup: setup.clone(),
+            n,
+            a: row_major(&ad),
+            b: bd.column(0).iter().copied().collect(),
+            q: setup.q_diag.clone(),
+            p: row_major(&sol.p),
+            k: sol.k.row(0).iter().copied().collect(),
+            terminal,
+            tilt,
+            targets,
+            qp,
+            layout,
+            q_vec,
+            b_vec,
+            xr: vec![0.0; nodes * n],
+            ur: vec![0.0; setup.horizon],
+            lin: vec![0.0; nodes * n],
+            ff: vec![0.0; setup.horizon],
+            xpred: vec![0.0; nodes * n],
+            tmp: vec![0.0; n],
+            shortcut_enabled: true,
+        })
+    }
+
+    /// The terminal set (delta coordinates around the reference at node N).
+    pub fn terminal_set(&self) -> &InvariantSet {
+        &self.terminal
+    }
+
+    /// The setup it was built with.
+    pub fn setup(&self) -> &SubsystemSetup {
+        &self.setup
+    }
+
+    /// LQR gain row (u = -K x).
+    pub fn lqr_gain(&self) -> &[f64] {
+        &self.k
+    }
+
+    /// Predicted states of the last shortcut step (node-major), for tests.
+    pub fn predicted_states(&self) -> &[f64] {
+        &self.xpred
+    }
+
+    /// One step: `x0` the subsystem state, `r` the output reference at the N+1 nodes, `d` the
+    /// disturbance estimate in rotor units. No allocation.
+    pub fn step(&mut self, x0: &[f64], r: &[f64], d: f64) -> SubsystemStep {
+        debug_assert_eq!(r.len(), self.setup.horizon + 1);
+        self.targets.trajectory(r, d, &mut self.xr, &mut self.ur);
+        if self.shortcut_enabled && self.unconstrained(x0, d) {
+            return SubsystemStep {
+                w: self.ff[0] - dot(&self.k, x0),
+                path: StepPath::Shortcut,
+                softened: 0,
+                iterations: 0,
+            };
+        }
+        self.fill_vectors(x0, d);
+        let (lo, hi) = self.setup.axis.input_box();
+        let outcome = match self.qp.solve(&self.q_vec, &self.b_vec) {
+            Ok(o) => o,
+            Err(QpError::Setup(_) | QpError::Update(_)) => QpOutcome::Failed,
+        };
+        let iterations = self.qp.last_iterations;
+        if outcome.usable() {
+            let z = self.qp.x();
+            let softened = (self.layout.s0..self.layout.n_vars)
+                .filter(|&i| z[i] > SLACK_ACTIVE)
+                .count() as u32;
+            SubsystemStep {
+                w: z[self.layout.u0].clamp(lo, hi),
+                path: StepPath::Qp(outcome),
+                softened,
+                iterations,
+            }
+        } else {
+            let w = (self.ur[0] - dot_diff(&self.k, x0, &self.xr[..self.n])).clamp(lo, hi);
+            SubsystemStep {
+                w,
+                path: StepPath::Fallback(outcome),
+                softened: 0,
+                iterations,
+            }
+        }
+    }
+
+    /// The finite-horizon LQR with the reference (stationary Riccati because P_N = P): affine
+    /// terms backwards, then the prediction forwards. True when it meets every constraint, in
+    /// which case it is the QP's optimum (all slacks zero, every inequality inactive).
+    fn unconstrained(&mut self, x0: &[f64], d: f64) -> bool {
+        let (n, big_n) = (self.n, self.setup.horizon);
+        let s = self.setup.r + quad(&self.p, &self.b, &self.b, n);
+        // lin_N = -P xr_N
+        for i in 0..n {
+            self.lin[big_n * n + i] = -(0..n)
+                .map(|j| self.p[i * n + j] * self.xr[big_n * n + j])
+                .sum::<f64>();
+        }
+        for k in (0..big_n).rev() {
+            let next = (k + 1) * n;
+            // g_k = -(B'P B d + B' lin_{k+1} - R ur_k) / S
+            let bpb = quad(&self.p, &self.b, &self.b, n);
+            let bl = dot(&self.b, &self.lin[next..next + n]);
+            let g = -(bpb * d + bl - self.setup.r * self.ur[k]) / s;
+            self.ff[k] = g;
+            // lin_k = -Q xr_k - K' R (g - ur_k) + Acl' (P c + lin_{k+1}), c = B (g + d)
+            for i in 0..n {
+                let pc: f64 = (0..n).map(|j| self.p[i * n + j] * self.b[j]).sum::<f64>() * (g + d);
+                self.tmp[i] = pc + self.lin[next + i];
+            }
+            for i in 0..n {
+                // Acl' v = A' v - K' (B' v)
+                let atv: f64 = (0..n).map(|j| self.a[j * n + i] * self.tmp[j]).sum();
+                let btv = dot(&self.b, &self.tmp);
+                self.lin[k * n + i] = -self.q[i] * self.xr[k * n + i]
+                    - self.k[i] * self.setup.r * (g - self.ur[k])
+                    + atv
+                    - self.k[i] * btv;
+            }
+        }
+        // forward prediction and constraint check
+        let (lo, hi) = self.setup.axis.input_box();
+        self.xpred[..n].copy_from_slice(x0);
+        for k in 0..big_n {
+            let w = self.ff[k] - dot(&self.k, &self.xpred[k * n..(k + 1) * n]);
+            if w < lo || w > hi {
+                return false;
+            }
+            for i in 0..n {
+                let ax: f64 = (0..n)
+                    .map(|j| self.a[i * n + j] * self.xpred[k * n + j])
+                    .sum();
+                self.xpred[(k + 1) * n + i] = ax + self.b[i] * (w + d);
+            }
+            if let Some((ti, tlo, thi)) = self.tilt {
+                let t = self.xpred[(k + 1) * n + ti];
+                if t < tlo || t > thi {
+                    return false;
+                }
+            }
+        }
+        let set = &self.terminal.set;
+        (0..set.n_rows()).all(|r| {
+            let v: f64 = (0..n)
+                .map(|j| set.h[(r, j)] * (self.xpred[big_n * n + j] - self.xr[big_n * n + j]))
+                .sum();
+            v <= set.k[r]
+        })
+    }
+
+    fn fill_vectors(&mut self, x0: &[f64], d: f64) {
+        let l = self.layout;
+        let n = self.n;
+        for k in 0..=l.horizon {
+            for i in 0..n {
+                self.q_vec[l.x(k, i)] = if k < l.horizon {
+                    -2.0 * self.q[i] * self.xr[k * n + i]
+                } else {
+                    -2.0 * (0..n)
+                        .map(|j| self.p[i * n + j] * self.xr[k * n + j])
+                        .sum::<f64>()
+                };
+            }
+        }
+        for k in 0..l.horizon {
+            self.q_vec[l.u0 + k] = -2.0 * self.setup.r * self.ur[k];
+        }
+        // b: x_0 = x̂, dynamics rhs B d, terminal offsets h + H xr_N
+        self.b_vec[..n].copy_from_slice(x0);
+        for k in 0..l.horizon {
+            for i in 0..n {
+                self.b_vec[n + k * n + i] = self.b[i] * d;
+            }
+        }
+        let set = &self.terminal.set;
+        for r in 0..set.n_rows() {
+            let hx: f64 = (0..n)
+                .map(|j| set.h[(r, j)] * self.xr[l.horizon * n + j])
+                .sum();
+            self.b_vec[l.row_term + r] = set.k[r] + hx;
+        }
+    }
+}
+
+fn layout(n: usize, horizon: usize, has_tilt: bool) -> Layout {
+    let nx = n * (horizon + 1);
+    let u0 = nx;
+    let s0 = u0 + horizon;
+    let st = s0 + if has_tilt { horizon } else { 0 };
+    let n_vars = st + 1;
+    let n_eq = nx;
+    let row_u = n_eq;
+    let row_tilt = row_u + 2 * horizon;
+    let row_term = row_tilt + if has_tilt { 3 * horizon } else { 0 };
+    Layout {
+        n,
+        horizon,
+        u0,
+        s0,
+        st,
+        n_vars,
+        n_eq,
+        row_u,
+        row_tilt,
+        row_term,
+    }
+}
+
+/// The fixed QP data: P (upper), A, and the initial q and b (the constant parts stay; the
+/// per-step parts are overwritten by `fill_vectors`).
+#[allow(clippy::too_many_arguments)]
+fn build_qp(
+    l: &Layout,
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &[f64],
+    r: f64,
+    p: &DMatrix<f64>,
+    term: &Polytope,
+    tilt: Option<(usize, f64, f64)>,
+    input_box: (f64, f64),
+) -> (Triplets, Triplets, Vec<f64>, Vec<f64>) {
+    let n = l.n;
+    let mut pu = Triplets::new();
+    for k in 0..l.horizon {
+        for (i, &qi) in q.iter().enumerate() {
+            pu.push((l.x(k, i), l.x(k, i), 2.0 * qi));
+        }
+        pu.push((l.u0 + k, l.u0 + k, 2.0 * r));
+    }
+    for i in 0..n {
+        for j in i..n {
+            pu.push((l.x(l.horizon, i), l.x(l.horizon, j), 2.0 * p[(i, j)]));
+        }
+    }
+    let mut qv = vec![0.0; l.n_vars];
+    for (s, qs) in qv.iter_mut().enumerate().skip(l.s0) {
+        pu.push((s, s, SLACK_L2));
+        *qs = SLACK_L1;
+    }
+    let mut at = Triplets::new();
+    let n_rows = l.row_term + term.n_rows() + 1;
+    let mut bv = vec![0.0; n_rows];
+    // x_0 = x̂
+    for i in 0..n {
+        at.push((i, l.x(0, i), 1.0));
+    }
+    // x_{k+1} - A x_k - B w_k = B d (every entry kept, even zeros: the pattern is fixed)
+    for k in 0..l.horizon {
+        for i in 0..n {
+            let row = n + k * n + i;
+            at.push((row, l.x(k + 1, i), 1.0));
+            for j in 0..n {
+                at.push((row, l.x(k, j), -a[(i, j)]));
+            }
+            at.push((row, l.u0 + k, -b[(i, 0)]));
+        }
+    }
+    // input box (hard)
+    let (lo, hi) = input_box;
+    for k in 0..l.horizon {
+        at.push((l.row_u + 2 * k, l.u0 + k, 1.0));
+        bv[l.row_u + 2 * k] = hi;
+        at.push((l.row_u + 2 * k + 1, l.u0 + k, -1.0));
+        bv[l.row_u + 2 * k + 1] = -lo;
+    }
+    // tilt at nodes 1..=N, softened by s_k >= 0
+    if let Some((ti, tlo, thi)) = tilt {
+        for k in 0..l.horizon {
+            let row = l.row_tilt + 3 * k;
+            let s = l.s0 + k;
+            at.push((row, l.x(k + 1, ti), 1.0));
+            at.push((row, s, -1.0));
+            bv[row] = thi;
+            at.push((row + 1, l.x(k + 1, ti), -1.0));
+            at.push((row + 1, s, -1.0));
+            bv[row + 1] = -tlo;
+            at.push((row + 2, s, -1.0));
+        }
+    }
+    // terminal set around the reference at node N, softened by s_T >= 0
+    for rr in 0..term.n_rows() {
+        for j in 0..n {
+            at.push((l.row_term + rr, l.x(l.horizon, j), term.h[(rr, j)]));
+        }
+        at.push((l.row_term + rr, l.st, -1.0));
+        bv[l.row_term + rr] = term.k[rr];
+    }
+    at.push((l.row_term + term.n_rows(), l.st, -1.0));
+    (pu, at, qv, bv)
+}
+
+fn row_major(m: &DMatrix<f64>) -> Vec<f64> {
+    m.transpose().as_slice().to_vec()
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+fn dot_diff(k: &[f64], x: &[f64], xr: &[f64]) -> f64 {
+    k.iter()
+        .zip(x.iter().zip(xr))
+        .map(|(k, (x, r))| k * (x - r))
+        .sum()
+}
+
+/// `uᵀ M v` for row-major `M`.
+fn quad(m: &[f64], u: &[f64], v: &[f64], n: usize) -> f64 {
+    (0..n)
+        .map(|i| u[i] * (0..n).map(|j| m[i * n + j] * v[j]).sum::<f64>())
+        .sum()
+}
