@@ -1,1 +1,8 @@
 //! Commander, mission and reference path: pure, time passed in.
+
+pub mod commander;
+pub mod geo;
+pub mod mission;
+pub mod nav;
+pub mod planner;
+pub mod vehicle;

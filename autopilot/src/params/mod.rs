@@ -1,1 +1,338 @@
 //! Parameter table and persistence.
+//!
+//! Every parameter is declared once in [`defs::DEFS`]. Values are stored as `f64` and checked
+//! against the declared range; integer parameters must hold whole numbers. Setup-only parameters
+//! (those that rebuild the controller) are refused while armed. The persisted file is a TOML map
+//! `NAME = value`, written atomically (temporary file, fsync, rename) so a crash never leaves a
+//! half-written file.
+
+pub mod defs;
+
+use std::collections::BTreeMap;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// Whether a parameter may change in flight.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Mutability {
+    /// Only while disarmed (rebuilds solvers).
+    SetupOnly,
+    /// Any time; applied at the next control step.
+    Runtime,
+}
+
+/// The value type on the wire.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ParamKind {
+    /// MAV_PARAM_TYPE_REAL32.
+    Real,
+    /// MAV_PARAM_TYPE_INT32.
+    Int,
+}
+
+/// One parameter's declaration.
+#[derive(Clone, Copy, Debug)]
+pub struct ParamDef {
+    /// MAVLink `param_id`, at most 16 characters.
+    pub name: &'static str,
+    /// Wire type.
+    pub kind: ParamKind,
+    /// Default value.
+    pub default: f64,
+    /// Smallest accepted value.
+    pub min: f64,
+    /// Largest accepted value.
+    pub max: f64,
+    /// Unit, for the docs.
+    pub unit: &'static str,
+    /// Setup-only or runtime.
+    pub mutability: Mutability,
+    /// One-line description.
+    pub doc: &'static str,
+}
+
+/// Why a parameter change was refused.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ParamError {
+    /// No parameter of that name.
+    #[error("unknown parameter {0}")]
+    Unknown(String),
+    /// NaN or infinite.
+    #[error("{0}: value is not a finite number")]
+    NotFinite(&'static str),
+    /// Outside [min, max].
+    #[error("{name}: {value} outside [{min}, {max}]")]
+    OutOfRange {
+        /// Parameter.
+        name: &'static str,
+        /// Requested value.
+        value: f64,
+        /// Lower bound.
+        min: f64,
+        /// Upper bound.
+        max: f64,
+    },
+    /// An integer parameter got a fraction.
+    #[error("{0}: integer parameter needs a whole number")]
+    NotInteger(&'static str),
+    /// Setup-only while armed.
+    #[error("{0}: setup-only, refused while armed")]
+    SetupOnlyWhileArmed(&'static str),
+}
+
+/// Errors reading or writing the parameter file.
+#[derive(Debug, thiserror::Error)]
+pub enum PersistError {
+    /// File system error.
+    #[error("parameter file {path}: {source}")]
+    Io {
+        /// File.
+        path: PathBuf,
+        /// Cause.
+        source: std::io::Error,
+    },
+    /// Not a TOML map of numbers.
+    #[error("parameter file {path}: {msg}")]
+    Parse {
+        /// File.
+        path: PathBuf,
+        /// Cause.
+        msg: String,
+    },
+}
+
+/// The live parameter values, in declaration order.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ParamTable {
+    values: Vec<f64>,
+    /// Bumped on every accepted change so consumers can rebuild lazily.
+    generation: u64,
+}
+
+impl Default for ParamTable {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl ParamTable {
+    /// All defaults.
+    pub fn new() -> Self {
+        Self {
+            values: defs::DEFS.iter().map(|d| d.default).collect(),
+            generation: 0,
+        }
+    }
+
+    /// Number of parameters.
+    pub fn len(&self) -> usize {
+        self.values.len()
+    }
+
+    /// Never empty; provided for clippy's `len_without_is_empty`.
+    pub fn is_empty(&self) -> bool {
+        self.values.is_empty()
+    }
+
+    /// Changes so far (for lazy rebuilds).
+    pub fn generation(&self) -> u64 {
+        self.generation
+    }
+
+    /// Index of a parameter by name.
+    pub fn index_of(name: &str) -> Option<usize> {
+        defs::DEFS.iter().position(|d| d.name == name)
+    }
+
+    /// Declaration and value at an index.
+    pub fn at(&self, index: usize) -> Option<(&'static ParamDef, f64)> {
+        defs::DEFS.get(index).map(|d| (d, self.values[index]))
+    }
+
+    /// Value by name; panics only on a name that is not declared (a programming error).
+    pub fn get(&self, name: &str) -> f64 {
+        match Self::index_of(name) {
+            Some(i) => self.values[i],
+            None => panic!("parameter {name} is not declared in defs.rs"),
+        }
+    }
+
+    /// Check a value against a declaration.
+    pub fn check(def: &'static ParamDef, value: f64, armed: bool) -> Result<(), ParamError> {
+        if !value.is_finite() {
+            return Err(ParamError::NotFinite(def.name));
+        }
+        if def.kind == ParamKind::Int && value.fract() != 0.0 {
+            return Err(ParamError::NotInteger(def.name));
+        }
+        if value < def.min || value > def.max {
+            return Err(ParamError::OutOfRange {
+                name: def.name,
+                value,
+                min: def.min,
+                max: def.max,
+            });
+        }
+        if armed && def.mutability == Mutability::SetupOnly {
+            return Err(ParamError::SetupOnlyWhileArmed(def.name));
+        }
+        Ok(())
+    }
+
+    /// Set by name; on refusal the stored value is unchanged.
+    pub fn set(&mut self, name: &str, value: f64, armed: bool) -> Result<usize, ParamError> {
+        let i = Self::index_of(name).ok_or_else(|| ParamError::Unknown(name.to_string()))?;
+        Self::check(&defs::DEFS[i], value, armed)?;
+        if self.values[i] != value {
+            self.values[i] = value;
+            self.generation += 1;
+        }
+        Ok(i)
+    }
+
+    /// Name -> value map of every parameter that differs from its default.
+    pub fn non_defaults(&self) -> BTreeMap<String, f64> {
+        defs::DEFS
+            .iter()
+            .zip(&self.values)
+            .filter(|(d, v)| d.default != **v)
+            .map(|(d, v)| (d.name.to_string(), *v))
+            .collect()
+    }
+
+    /// Load a file written by [`ParamTable::save`]. Unknown or invalid entries are reported
+    /// in the returned warnings and skipped; a missing file is not an error.
+    pub fn load(&mut self, path: &Path) -> Result<Vec<String>, PersistError> {
+        let text = match std::fs::read_to_string(path) {
+            Ok(t) => t,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(vec![]),
+            Err(source) => {
+                return Err(PersistError::Io {
+                    path: path.into(),
+                    source,
+                })
+            }
+        };
+        let map: BTreeMap<String, f64> =
+            toml::from_str(&text).map_err(|e| PersistError::Parse {
+                path: path.into(),
+                msg: e.to_string(),
+            })?;
+        let mut warnings = vec![];
+        for (name, value) in map {
+            if let Err(e) = self.set(&name, value, false) {
+                warnings.push(e.to_string());
+            }
+        }
+        Ok(warnings)
+    }
+
+    /// Write every non-default value atomically: temp file in the same directory, fsync, rename.
+    pub fn save(&self, path: &Path) -> Result<(), PersistError> {
+        let io = |source| PersistError::Io {
+            path: path.into(),
+            source,
+        };
+        if let Some(dir) = path.parent() {
+            if !dir.as_os_str().is_empty() {
+                std::fs::create_dir_all(dir).map_err(io)?;
+            }
+        }
+        let mut text =
+            String::from("# autopilot parameters (non-default values), written atomically\n");
+        for (name, value) in self.non_defaults() {
+            text.push_str(&format!("{name} = {value:?}\n"));
+        }
+        let tmp = path.with_extension("tmp");
+        {
+            let mut f = std::fs::File::create(&tmp).map_err(io)?;
+            f.write_all(text.as_bytes()).map_err(io)?;
+            f.sync_all().map_err(io)?;
+        }
+        std::fs::rename(&tmp, path).map_err(io)?;
+        if let Some(dir) = path.parent() {
+            if let Ok(d) = std::fs::File::open(if dir.as_os_str().is_empty() {
+                Path::new(".")
+            } else {
+                dir
+            }) {
+                let _ = d.sync_all();
+            }
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_are_unique_short_and_defaults_in_range() {
+        let mut seen = std::collections::HashSet::new();
+        for d in defs::DEFS {
+            assert!(d.name.len() <= 16, "{} too long", d.name);
+            assert!(seen.insert(d.name), "{} declared twice", d.name);
+            assert!(
+                d.min <= d.default && d.default <= d.max,
+                "{} default out of range",
+                d.name
+            );
+            assert!(!d.doc.is_empty());
+            ParamTable::check(d, d.default, false).unwrap();
+        }
+    }
+
+    #[test]
+    fn refusals_keep_the_old_value() {
+        let mut t = ParamTable::new();
+        let old = t.get("MIS_TAKEOFF_ALT");
+        assert!(matches!(
+            t.set("MIS_TAKEOFF_ALT", f64::NAN, false),
+            Err(ParamError::NotFinite(_))
+        ));
+        assert!(matches!(
+            t.set("MIS_TAKEOFF_ALT", 1e9, false),
+            Err(ParamError::OutOfRange { .. })
+        ));
+        assert!(matches!(
+            t.set("NOPE", 1.0, false),
+            Err(ParamError::Unknown(_))
+        ));
+        assert_eq!(t.get("MIS_TAKEOFF_ALT"), old);
+        assert!(matches!(
+            t.set("MPC_N", 10.5, false),
+            Err(ParamError::NotInteger(_))
+        ));
+        assert!(matches!(
+            t.set("MPC_N", 20.0, true),
+            Err(ParamError::SetupOnlyWhileArmed(_))
+        ));
+        assert_eq!(t.get("MPC_N"), 50.0);
+        t.set("MPC_N", 20.0, false).unwrap();
+        assert_eq!(t.get("MPC_N"), 20.0);
+        // Runtime parameters may change while armed.
+        t.set("MIS_TAKEOFF_ALT", 7.5, true).unwrap();
+        assert_eq!(t.get("MIS_TAKEOFF_ALT"), 7.5);
+    }
+
+    #[test]
+    fn persistence_round_trips_and_leaves_no_temp_file() {
+        let dir = std::env::temp_dir().join(format!("ap-params-{}", std::process::id()));
+        let path = dir.join("params.toml");
+        let mut t = ParamTable::new();
+        t.set("MIS_TAKEOFF_ALT", 7.5, false).unwrap();
+        t.set("MPC_CONTROLLER", 1.0, false).unwrap();
+        t.save(&path).unwrap();
+        assert!(!path.with_extension("tmp").exists());
+        let mut back = ParamTable::new();
+        assert!(back.load(&path).unwrap().is_empty());
+        assert_eq!(back.get("MIS_TAKEOFF_ALT"), 7.5);
+        assert_eq!(back.get("MPC_CONTROLLER"), 1.0);
+        std::fs::write(&path, "MIS_TAKEOFF_ALT = 1e9\nBOGUS = 1.0\n").unwrap();
+        let mut bad = ParamTable::new();
+        assert_eq!(bad.load(&path).unwrap().len(), 2);
+        assert_eq!(bad.get("MIS_TAKEOFF_ALT"), 2.5);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}

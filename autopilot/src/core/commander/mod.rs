@@ -1,0 +1,704 @@
+//! The commander: arming, flight modes and failsafes as one explicit state machine.
+//!
+//! [`transition`] is a pure function of (state, event, checks); every refusal carries the reason
+//! that goes into the COMMAND_ACK / STATUSTEXT. The table test below walks every transition,
+//! including the refused ones.
+
+pub mod checks;
+
+pub use checks::PreArm;
+
+/// The commander's state.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum State {
+    /// Motors off. `selected` is the mode that arming will enter (reported in the heartbeat).
+    Disarmed,
+    /// Armed on the ground, idle, waiting for takeoff or a mission.
+    ArmedOnGround,
+    /// Climbing to the takeoff altitude.
+    Takeoff,
+    /// Holding a position in the air.
+    Hold,
+    /// Flying the mission.
+    Mission,
+    /// Returning to launch.
+    Rtl,
+    /// Landing where it is.
+    Land,
+    /// Touched down after a landing; disarms after `COM_DISARM_LAND`.
+    Landed,
+}
+
+/// The PX4 flight modes we report and accept (main mode 4 = AUTO).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum NavMode {
+    /// AUTO_LOITER ("Hold").
+    Hold,
+    /// AUTO_MISSION.
+    Mission,
+    /// AUTO_RTL.
+    Rtl,
+    /// AUTO_LAND.
+    Land,
+    /// AUTO_TAKEOFF.
+    Takeoff,
+}
+
+impl NavMode {
+    /// PX4 sub mode of main mode AUTO (4).
+    pub fn px4_sub_mode(self) -> u8 {
+        match self {
+            NavMode::Takeoff => 2,
+            NavMode::Hold => 3,
+            NavMode::Mission => 4,
+            NavMode::Rtl => 5,
+            NavMode::Land => 6,
+        }
+    }
+
+    /// From PX4 main/sub mode, if we fly it.
+    pub fn from_px4(main: u8, sub: u8) -> Option<Self> {
+        match (main, sub) {
+            (4, 2) => Some(NavMode::Takeoff),
+            (4, 3) => Some(NavMode::Hold),
+            (4, 4) => Some(NavMode::Mission),
+            (4, 5) => Some(NavMode::Rtl),
+            (4, 6) => Some(NavMode::Land),
+            // POSCTL / ALTCTL have no stick input here: hold is the closest.
+            (3, 0) | (2, 0) => Some(NavMode::Hold),
+            _ => None,
+        }
+    }
+
+    /// HEARTBEAT custom_mode (PX4 layout: main << 16 | sub << 24).
+    pub fn custom_mode(self) -> u32 {
+        (4u32 << 16) | ((self.px4_sub_mode() as u32) << 24)
+    }
+}
+
+/// Inputs to the state machine.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Event {
+    /// COMPONENT_ARM_DISARM p1=1.
+    Arm,
+    /// COMPONENT_ARM_DISARM p1=0; `force` with the magic 21196.
+    Disarm {
+        /// Disarm even in the air.
+        force: bool,
+    },
+    /// NAV_TAKEOFF or AUTO_TAKEOFF.
+    Takeoff,
+    /// A mode request (DO_SET_MODE, SET_MODE, MISSION_START, NAV_LAND, NAV_RTL...).
+    SetMode(NavMode),
+    /// DO_REPOSITION: go to a point and hold there.
+    Reposition,
+    /// The takeoff altitude was reached.
+    TakeoffDone,
+    /// The mission finished in the air.
+    MissionDoneInAir,
+    /// The land detector (or the mission's own landing) says we are on the ground.
+    TouchedDown,
+    /// `COM_DISARM_LAND` elapsed after touchdown.
+    DisarmDelayElapsed,
+    /// Ground-station link lost during a mission, with the configured action.
+    GcsLost(GcsLossAction),
+    /// The plant link is gone: nothing we command arrives.
+    PlantLost,
+}
+
+/// What to do when the ground-station link is lost during a mission (`NAV_DLL_ACT`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum GcsLossAction {
+    /// Keep flying the mission.
+    Continue,
+    /// Return to launch.
+    ReturnToLaunch,
+    /// Land in place.
+    Land,
+}
+
+impl GcsLossAction {
+    /// From the parameter value.
+    pub fn from_param(v: f64) -> Self {
+        match v as i64 {
+            0 => GcsLossAction::Continue,
+            2 => GcsLossAction::Land,
+            _ => GcsLossAction::ReturnToLaunch,
+        }
+    }
+}
+
+/// Why an event was refused.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum Denied {
+    /// A pre-arm check failed.
+    #[error("arming refused: {0}")]
+    PreArm(String),
+    /// Disarming in the air without force.
+    #[error("disarm refused: vehicle in the air")]
+    InAir,
+    /// Needs to be armed.
+    #[error("{0} refused: not armed")]
+    NotArmed(&'static str),
+    /// Needs to be flying.
+    #[error("{0} refused: vehicle on the ground")]
+    OnGround(&'static str),
+    /// No mission stored.
+    #[error("mission refused: no mission uploaded")]
+    NoMission,
+}
+
+/// Everything the transitions look at besides the state.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Context {
+    /// Pre-arm checks.
+    pub prearm: PreArm,
+    /// A mission is stored.
+    pub has_mission: bool,
+}
+
+/// The result of an accepted event.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Next {
+    /// New state.
+    pub state: State,
+    /// New selected mode (what the heartbeat reports).
+    pub mode: NavMode,
+}
+
+/// The transition function.
+pub fn transition(state: State, mode: NavMode, ev: Event, ctx: &Context) -> Result<Next, Denied> {
+    use State::*;
+    let next = |state, mode| Ok(Next { state, mode });
+    let in_air = matches!(state, Takeoff | Hold | Mission | Rtl | Land);
+    match ev {
+        Event::Arm => match state {
+            Disarmed => {
+                ctx.prearm.check().map_err(Denied::PreArm)?;
+                match mode {
+                    NavMode::Mission if ctx.has_mission => next(Mission, NavMode::Mission),
+                    NavMode::Takeoff => next(Takeoff, NavMode::Takeoff),
+                    _ => next(ArmedOnGround, NavMode::Hold),
+                }
+            }
+            _ => next(state, mode), // already armed: idempotent
+        },
+        Event::Disarm { force } => match state {
+            Disarmed => next(Disarmed, mode),
+            ArmedOnGround | Landed => next(Disarmed, NavMode::Hold),
+            _ if force => next(Disarmed, NavMode::Hold),
+            _ => Err(Denied::InAir),
+        },
+        Event::Takeoff => match state {
+            Disarmed => Err(Denied::NotArmed("takeoff")),
+            ArmedOnGround | Landed | Takeoff | Hold => next(Takeoff, NavMode::Takeoff),
+            Mission | Rtl | Land => next(Takeoff, NavMode::Takeoff),
+        },
+        Event::SetMode(m) => match (state, m) {
+            (_, NavMode::Mission) if !ctx.has_mission => Err(Denied::NoMission),
+            (Disarmed, NavMode::Rtl | NavMode::Land) => Err(Denied::NotArmed("mode change")),
+            (Disarmed, m) => next(Disarmed, m),
+            (_, NavMode::Takeoff) => next(Takeoff, NavMode::Takeoff),
+            (_, NavMode::Mission) => next(Mission, NavMode::Mission),
+            (ArmedOnGround | Landed, NavMode::Hold) => next(state, NavMode::Hold),
+            (ArmedOnGround | Landed, NavMode::Rtl) => Err(Denied::OnGround("return to launch")),
+            (ArmedOnGround | Landed, NavMode::Land) => next(Landed, NavMode::Land),
+            (_, NavMode::Hold) => next(Hold, NavMode::Hold),
+            (_, NavMode::Rtl) => next(Rtl, NavMode::Rtl),
+            (_, NavMode::Land) => next(Land, NavMode::Land),
+        },
+        Event::Reposition => match state {
+            Disarmed => Err(Denied::NotArmed("reposition")),
+            ArmedOnGround | Landed => Err(Denied::OnGround("reposition")),
+            _ => next(Hold, NavMode::Hold),
+        },
+        Event::TakeoffDone => match state {
+            Takeoff => next(Hold, NavMode::Hold),
+            _ => next(state, mode),
+        },
+        Event::MissionDoneInAir => match state {
+            Mission => next(Hold, NavMode::Hold),
+            _ => next(state, mode),
+        },
+        Event::TouchedDown => match state {
+            Land | Rtl | Mission => next(Landed, mode),
+            _ => next(state, mode),
+        },
+        Event::DisarmDelayElapsed => match state {
+            Landed => next(Disarmed, NavMode::Hold),
+            _ => next(state, mode),
+        },
+        Event::GcsLost(action) => match (state, action) {
+            (Mission, GcsLossAction::ReturnToLaunch) => next(Rtl, NavMode::Rtl),
+            (Mission, GcsLossAction::Land) => next(Land, NavMode::Land),
+            _ => next(state, mode),
+        },
+        Event::PlantLost => {
+            // Nothing we command reaches the plant: stop commanding (disarm) and report.
+            let _ = in_air;
+            next(Disarmed, NavMode::Hold)
+        }
+    }
+}
+
+/// The landed state for EXTENDED_SYS_STATE (never "undefined").
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LandedState {
+    /// MAV_LANDED_STATE_ON_GROUND.
+    OnGround,
+    /// MAV_LANDED_STATE_IN_AIR.
+    InAir,
+    /// MAV_LANDED_STATE_TAKEOFF.
+    Takeoff,
+    /// MAV_LANDED_STATE_LANDING.
+    Landing,
+}
+
+impl State {
+    /// Armed?
+    pub fn armed(self) -> bool {
+        self != State::Disarmed
+    }
+
+    /// Landed state given whether the current activity is a landing.
+    pub fn landed_state(self, landing: bool) -> LandedState {
+        match self {
+            State::Disarmed | State::ArmedOnGround | State::Landed => LandedState::OnGround,
+            State::Takeoff => LandedState::Takeoff,
+            State::Land => LandedState::Landing,
+            _ if landing => LandedState::Landing,
+            _ => LandedState::InAir,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use NavMode as M;
+    use State::*;
+
+    fn ctx(armable: bool, has_mission: bool) -> Context {
+        let mut prearm = PreArm::all_ok();
+        if !armable {
+            prearm.home_set = false;
+        }
+        Context {
+            prearm,
+            has_mission,
+        }
+    }
+
+    type Row = (
+        &'static str,
+        State,
+        NavMode,
+        Event,
+        bool,
+        bool,
+        Result<(State, NavMode), ()>,
+    );
+
+    #[test]
+    fn transition_table() {
+        let rows: Vec<Row> = vec![
+            (
+                "arm from disarmed",
+                Disarmed,
+                M::Hold,
+                Event::Arm,
+                true,
+                false,
+                Ok((ArmedOnGround, M::Hold)),
+            ),
+            (
+                "arm refused by pre-arm check",
+                Disarmed,
+                M::Hold,
+                Event::Arm,
+                false,
+                false,
+                Err(()),
+            ),
+            (
+                "arm in mission mode starts it",
+                Disarmed,
+                M::Mission,
+                Event::Arm,
+                true,
+                true,
+                Ok((Mission, M::Mission)),
+            ),
+            (
+                "arm in takeoff mode takes off",
+                Disarmed,
+                M::Takeoff,
+                Event::Arm,
+                true,
+                false,
+                Ok((Takeoff, M::Takeoff)),
+            ),
+            (
+                "arm when armed is idempotent",
+                Hold,
+                M::Hold,
+                Event::Arm,
+                true,
+                false,
+                Ok((Hold, M::Hold)),
+            ),
+            (
+                "disarm on ground",
+                ArmedOnGround,
+                M::Hold,
+                Event::Disarm { force: false },
+                true,
+                false,
+                Ok((Disarmed, M::Hold)),
+            ),
+            (
+                "disarm in air refused",
+                Hold,
+                M::Hold,
+                Event::Disarm { force: false },
+                true,
+                false,
+                Err(()),
+            ),
+            (
+                "forced disarm in air",
+                Mission,
+                M::Mission,
+                Event::Disarm { force: true },
+                true,
+                true,
+                Ok((Disarmed, M::Hold)),
+            ),
+            (
+                "disarm when disarmed is idempotent",
+                Disarmed,
+                M::Hold,
+                Event::Disarm { force: false },
+                true,
+                false,
+                Ok((Disarmed, M::Hold)),
+            ),
+            (
+                "takeoff when disarmed refused",
+                Disarmed,
+                M::Hold,
+                Event::Takeoff,
+                true,
+                false,
+                Err(()),
+            ),
+            (
+                "takeoff from ground",
+                ArmedOnGround,
+                M::Hold,
+                Event::Takeoff,
+                true,
+                false,
+                Ok((Takeoff, M::Takeoff)),
+            ),
+            (
+                "takeoff resend idempotent",
+                Takeoff,
+                M::Takeoff,
+                Event::Takeoff,
+                true,
+                false,
+                Ok((Takeoff, M::Takeoff)),
+            ),
+            (
+                "takeoff done -> hold",
+                Takeoff,
+                M::Takeoff,
+                Event::TakeoffDone,
+                true,
+                false,
+                Ok((Hold, M::Hold)),
+            ),
+            (
+                "mission without mission refused",
+                Hold,
+                M::Hold,
+                Event::SetMode(M::Mission),
+                true,
+                false,
+                Err(()),
+            ),
+            (
+                "mission from hold",
+                Hold,
+                M::Hold,
+                Event::SetMode(M::Mission),
+                true,
+                true,
+                Ok((Mission, M::Mission)),
+            ),
+            (
+                "mission from ground (takes off)",
+                ArmedOnGround,
+                M::Hold,
+                Event::SetMode(M::Mission),
+                true,
+                true,
+                Ok((Mission, M::Mission)),
+            ),
+            (
+                "select mission while disarmed",
+                Disarmed,
+                M::Hold,
+                Event::SetMode(M::Mission),
+                true,
+                true,
+                Ok((Disarmed, M::Mission)),
+            ),
+            (
+                "rtl while disarmed refused",
+                Disarmed,
+                M::Hold,
+                Event::SetMode(M::Rtl),
+                true,
+                false,
+                Err(()),
+            ),
+            (
+                "land while disarmed refused",
+                Disarmed,
+                M::Hold,
+                Event::SetMode(M::Land),
+                true,
+                false,
+                Err(()),
+            ),
+            (
+                "rtl on ground refused",
+                ArmedOnGround,
+                M::Hold,
+                Event::SetMode(M::Rtl),
+                true,
+                false,
+                Err(()),
+            ),
+            (
+                "land on ground -> landed",
+                ArmedOnGround,
+                M::Hold,
+                Event::SetMode(M::Land),
+                true,
+                false,
+                Ok((Landed, M::Land)),
+            ),
+            (
+                "hold on ground stays on ground",
+                ArmedOnGround,
+                M::Hold,
+                Event::SetMode(M::Hold),
+                true,
+                false,
+                Ok((ArmedOnGround, M::Hold)),
+            ),
+            (
+                "hold from mission (pause)",
+                Mission,
+                M::Mission,
+                Event::SetMode(M::Hold),
+                true,
+                true,
+                Ok((Hold, M::Hold)),
+            ),
+            (
+                "rtl from mission",
+                Mission,
+                M::Mission,
+                Event::SetMode(M::Rtl),
+                true,
+                true,
+                Ok((Rtl, M::Rtl)),
+            ),
+            (
+                "land from hold",
+                Hold,
+                M::Hold,
+                Event::SetMode(M::Land),
+                true,
+                false,
+                Ok((Land, M::Land)),
+            ),
+            (
+                "reposition in air -> hold",
+                Mission,
+                M::Mission,
+                Event::Reposition,
+                true,
+                true,
+                Ok((Hold, M::Hold)),
+            ),
+            (
+                "reposition on ground refused",
+                ArmedOnGround,
+                M::Hold,
+                Event::Reposition,
+                true,
+                false,
+                Err(()),
+            ),
+            (
+                "reposition disarmed refused",
+                Disarmed,
+                M::Hold,
+                Event::Reposition,
+                true,
+                false,
+                Err(()),
+            ),
+            (
+                "mission done in air -> hold",
+                Mission,
+                M::Mission,
+                Event::MissionDoneInAir,
+                true,
+                true,
+                Ok((Hold, M::Hold)),
+            ),
+            (
+                "touchdown in land",
+                Land,
+                M::Land,
+                Event::TouchedDown,
+                true,
+                false,
+                Ok((Landed, M::Land)),
+            ),
+            (
+                "touchdown in rtl",
+                Rtl,
+                M::Rtl,
+                Event::TouchedDown,
+                true,
+                false,
+                Ok((Landed, M::Rtl)),
+            ),
+            (
+                "touchdown in mission (land item)",
+                Mission,
+                M::Mission,
+                Event::TouchedDown,
+                true,
+                true,
+                Ok((Landed, M::Mission)),
+            ),
+            (
+                "touchdown ignored in hold",
+                Hold,
+                M::Hold,
+                Event::TouchedDown,
+                true,
+                false,
+                Ok((Hold, M::Hold)),
+            ),
+            (
+                "auto-disarm after landing",
+                Landed,
+                M::Land,
+                Event::DisarmDelayElapsed,
+                true,
+                false,
+                Ok((Disarmed, M::Hold)),
+            ),
+            (
+                "disarm delay ignored elsewhere",
+                Hold,
+                M::Hold,
+                Event::DisarmDelayElapsed,
+                true,
+                false,
+                Ok((Hold, M::Hold)),
+            ),
+            (
+                "gcs lost in mission -> rtl",
+                Mission,
+                M::Mission,
+                Event::GcsLost(GcsLossAction::ReturnToLaunch),
+                true,
+                true,
+                Ok((Rtl, M::Rtl)),
+            ),
+            (
+                "gcs lost in mission -> land",
+                Mission,
+                M::Mission,
+                Event::GcsLost(GcsLossAction::Land),
+                true,
+                true,
+                Ok((Land, M::Land)),
+            ),
+            (
+                "gcs lost in mission -> continue",
+                Mission,
+                M::Mission,
+                Event::GcsLost(GcsLossAction::Continue),
+                true,
+                true,
+                Ok((Mission, M::Mission)),
+            ),
+            (
+                "gcs lost in hold ignored",
+                Hold,
+                M::Hold,
+                Event::GcsLost(GcsLossAction::Land),
+                true,
+                false,
+                Ok((Hold, M::Hold)),
+            ),
+            (
+                "plant lost disarms",
+                Mission,
+                M::Mission,
+                Event::PlantLost,
+                true,
+                true,
+                Ok((Disarmed, M::Hold)),
+            ),
+        ];
+        for (what, s, m, ev, armable, mission, want) in rows {
+            let got = transition(s, m, ev, &ctx(armable, mission))
+                .map(|n| (n.state, n.mode))
+                .map_err(|_| ());
+            assert_eq!(got, want, "{what}");
+        }
+    }
+
+    #[test]
+    fn refusals_say_why() {
+        let e = transition(Disarmed, M::Hold, Event::Arm, &ctx(false, false)).unwrap_err();
+        assert!(e.to_string().contains("home"), "{e}");
+        let e =
+            transition(Hold, M::Hold, Event::SetMode(M::Mission), &ctx(true, false)).unwrap_err();
+        assert_eq!(e, Denied::NoMission);
+    }
+
+    #[test]
+    fn px4_custom_modes_round_trip() {
+        for m in [M::Hold, M::Mission, M::Rtl, M::Land, M::Takeoff] {
+            let c = m.custom_mode();
+            assert_eq!(
+                NavMode::from_px4(((c >> 16) & 0xff) as u8, (c >> 24) as u8),
+                Some(m)
+            );
+        }
+        assert_eq!(M::Mission.custom_mode(), 67371008);
+        assert_eq!(M::Hold.custom_mode(), 50593792);
+        assert_eq!(NavMode::from_px4(6, 0), None); // offboard not supported
+    }
+
+    #[test]
+    fn landed_state_is_never_undefined() {
+        assert_eq!(Disarmed.landed_state(false), LandedState::OnGround);
+        assert_eq!(Takeoff.landed_state(false), LandedState::Takeoff);
+        assert_eq!(Mission.landed_state(true), LandedState::Landing);
+        assert_eq!(Hold.landed_state(false), LandedState::InAir);
+    }
+}

@@ -1,0 +1,97 @@
+//! Global (WGS-84 latitude/longitude/altitude) <-> local ENU around an origin.
+//!
+//! A flat-earth (equirectangular) projection: missions span at most a few kilometres, where its
+//! error is centimetres, and the plant uses the same projection for its own lat/lon.
+
+use nalgebra::Vector3;
+
+/// Mean earth radius, m.
+pub const EARTH_RADIUS_M: f64 = 6_371_000.0;
+
+/// A geodetic position.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GeoPoint {
+    /// Latitude, deg.
+    pub lat_deg: f64,
+    /// Longitude, deg.
+    pub lon_deg: f64,
+    /// Altitude above mean sea level, m.
+    pub alt_amsl_m: f64,
+}
+
+/// The local frame's anchor: the geodetic point of local ENU (0, 0, 0).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LocalOrigin(pub GeoPoint);
+
+impl LocalOrigin {
+    /// Geodetic point -> local ENU, m.
+    pub fn to_enu(&self, p: &GeoPoint) -> Vector3<f64> {
+        let o = &self.0;
+        let north = (p.lat_deg - o.lat_deg).to_radians() * EARTH_RADIUS_M;
+        let east =
+            (p.lon_deg - o.lon_deg).to_radians() * EARTH_RADIUS_M * o.lat_deg.to_radians().cos();
+        Vector3::new(east, north, p.alt_amsl_m - o.alt_amsl_m)
+    }
+
+    /// Local ENU, m -> geodetic point.
+    pub fn to_geo(&self, enu_m: &Vector3<f64>) -> GeoPoint {
+        let o = &self.0;
+        GeoPoint {
+            lat_deg: o.lat_deg + (enu_m.y / EARTH_RADIUS_M).to_degrees(),
+            lon_deg: o.lon_deg
+                + (enu_m.x / (EARTH_RADIUS_M * o.lat_deg.to_radians().cos())).to_degrees(),
+            alt_amsl_m: o.alt_amsl_m + enu_m.z,
+        }
+    }
+}
+
+/// Model yaw (rad, counter-clockwise from east) from a compass heading (rad, clockwise from north).
+pub fn yaw_enu_from_heading(heading_rad: f64) -> f64 {
+    wrap_pi(std::f64::consts::FRAC_PI_2 - heading_rad)
+}
+
+/// Compass heading (rad, clockwise from north, in [0, 2pi)) from model yaw.
+pub fn heading_from_yaw_enu(yaw_rad: f64) -> f64 {
+    (std::f64::consts::FRAC_PI_2 - yaw_rad).rem_euclid(std::f64::consts::TAU)
+}
+
+/// Wrap an angle to (-pi, pi].
+pub fn wrap_pi(a: f64) -> f64 {
+    let w = a.rem_euclid(std::f64::consts::TAU);
+    if w > std::f64::consts::PI {
+        w - std::f64::consts::TAU
+    } else {
+        w
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn round_trip_and_scale() {
+        let o = LocalOrigin(GeoPoint {
+            lat_deg: 47.397742,
+            lon_deg: 8.545594,
+            alt_amsl_m: 488.0,
+        });
+        let p = Vector3::new(120.0, -35.0, 10.0);
+        let back = o.to_enu(&o.to_geo(&p));
+        assert!((back - p).norm() < 1e-6);
+        // One arc-minute of latitude is about one nautical mile.
+        let g = GeoPoint {
+            lat_deg: o.0.lat_deg + 1.0 / 60.0,
+            ..o.0
+        };
+        assert!((o.to_enu(&g).y - 1853.0).abs() < 5.0);
+    }
+
+    #[test]
+    fn heading_conventions() {
+        assert!((yaw_enu_from_heading(0.0) - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+        assert!(yaw_enu_from_heading(std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+        assert!((heading_from_yaw_enu(0.0) - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+        assert!((wrap_pi(3.0 * std::f64::consts::PI) - std::f64::consts::PI).abs() < 1e-12);
+    }
+}

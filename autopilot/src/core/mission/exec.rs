@@ -1,0 +1,426 @@
+//! Flying a mission: which item is current, what the reference chases, and when an item is
+//! reached. "Reached" is decided from the estimated state; the reference may already be turning
+//! towards the next fly-through waypoint (it leads the vehicle).
+
+use super::item::MissionItem;
+use crate::core::geo::{yaw_enu_from_heading, GeoPoint, LocalOrigin};
+use crate::core::nav::{land_target, stop_at, NavConfig, NavInput, Rtl};
+use crate::core::planner::Target;
+use nalgebra::Vector3;
+
+/// Where an item's execution is.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Phase {
+    /// Not yet looked at.
+    Enter,
+    /// Started on the ground: climbing straight up first.
+    InitialClimb { to: Vector3<f64> },
+    /// Flying to the item's point.
+    Fly { to: Vector3<f64> },
+    /// Holding at a point until a time.
+    Hold { at: Vector3<f64>, until_s: f64 },
+    /// Holding for ever (LOITER_UNLIM).
+    HoldForever { at: Vector3<f64> },
+    /// Landing (LAND item).
+    Land { xy: Vector3<f64> },
+    /// Return to launch item.
+    Rtl(Rtl),
+}
+
+/// How the mission ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Finish {
+    /// After the last item, holding in the air.
+    Hold,
+    /// Landed (LAND or RTL item): the commander disarms.
+    Landed,
+}
+
+/// The frame the executor works in.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Frame {
+    /// Local ENU origin.
+    pub origin: LocalOrigin,
+    /// Home (for relative altitudes).
+    pub home: GeoPoint,
+}
+
+/// A running mission.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MissionExec {
+    current: usize,
+    phase: Phase,
+    /// Cruise speed set by DO_CHANGE_SPEED.
+    speed_xy_m_s: Option<f64>,
+    /// Times each DO_JUMP has been taken.
+    jumps: Vec<u32>,
+    /// MISSION_ITEM_REACHED events not yet sent.
+    reached: Vec<u16>,
+    /// The reference passed the current fly-through point and chases the next one.
+    ref_passed: bool,
+    /// Closest the estimate came to the current fly-through point, m.
+    min_dist_m: f64,
+    /// Last point flown to (holding there between items).
+    last_pos: Option<Vector3<f64>>,
+    /// Yaw the mission asked for last.
+    yaw_rad: Option<f64>,
+    finished: Option<Finish>,
+}
+
+impl MissionExec {
+    /// Start at item `start`.
+    pub fn new(n_items: usize, start: usize) -> Self {
+        Self {
+            current: start.min(n_items),
+            phase: Phase::Enter,
+            speed_xy_m_s: None,
+            jumps: vec![0; n_items],
+            reached: vec![],
+            ref_passed: false,
+            min_dist_m: f64::INFINITY,
+            last_pos: None,
+            yaw_rad: None,
+            finished: if n_items == 0 {
+                Some(Finish::Hold)
+            } else {
+                None
+            },
+        }
+    }
+
+    /// The current item's seq.
+    pub fn current(&self) -> usize {
+        self.current
+    }
+
+    /// Finished, and how.
+    pub fn finished(&self) -> Option<Finish> {
+        self.finished
+    }
+
+    /// Items reached since the last call, in order.
+    pub fn take_reached(&mut self) -> Vec<u16> {
+        std::mem::take(&mut self.reached)
+    }
+
+    /// True while landing or returning (landed state "landing" for telemetry).
+    pub fn is_landing(&self) -> bool {
+        matches!(self.phase, Phase::Land { .. })
+            || matches!(self.phase, Phase::Rtl(r) if matches!(r.phase, crate::core::nav::RtlPhase::Land))
+    }
+
+    /// The planner reports it passed the first target (a fly-through point).
+    pub fn on_ref_passed(&mut self) {
+        if matches!(self.phase, Phase::Fly { .. }) {
+            self.ref_passed = true;
+        }
+    }
+
+    fn local(&self, fr: &Frame, it: &MissionItem) -> Option<Vector3<f64>> {
+        it.position().map(|p| fr.origin.to_enu(&p.to_geo(&fr.home)))
+    }
+
+    fn cfg_with_speed(&self, cfg: &NavConfig) -> NavConfig {
+        let mut c = *cfg;
+        if let Some(v) = self.speed_xy_m_s {
+            c.limits.speed_xy_m_s = v;
+        }
+        c
+    }
+
+    fn advance(&mut self, items: &[MissionItem]) {
+        self.reached.push(self.current as u16);
+        self.current += 1;
+        self.phase = Phase::Enter;
+        self.ref_passed = false;
+        self.min_dist_m = f64::INFINITY;
+        if self.current >= items.len() {
+            self.finished = Some(Finish::Hold);
+        }
+    }
+
+    /// The next fly-through point after the current one, for the reference to turn towards.
+    fn lookahead(
+        &self,
+        cfg: &NavConfig,
+        fr: &Frame,
+        items: &[MissionItem],
+        inp: &NavInput,
+    ) -> Option<Target> {
+        for it in items.iter().skip(self.current + 1) {
+            match it {
+                MissionItem::ChangeSpeed { .. } | MissionItem::Ignored { .. } => continue,
+                MissionItem::Waypoint { .. }
+                | MissionItem::LoiterTime { .. }
+                | MissionItem::LoiterUnlimited { .. } => {
+                    let yaw = match it {
+                        MissionItem::Waypoint {
+                            heading_rad: Some(h),
+                            ..
+                        } => Some(yaw_enu_from_heading(*h)),
+                        _ => None,
+                    };
+                    let mut p = self.local(fr, it)?;
+                    p.z = p.z.max(inp.home_enu_m.z + 0.5);
+                    return Some(stop_at(cfg, p, yaw.or(self.yaw_rad)));
+                }
+                _ => return None,
+            }
+        }
+        None
+    }
+
+    /// One step. Fills `targets` (first: what the reference chases now; then the lookahead).
+    pub fn step(
+        &mut self,
+        cfg: &NavConfig,
+        fr: &Frame,
+        items: &[MissionItem],
+        inp: &NavInput,
+        targets: &mut Vec<Target>,
+    ) {
+        targets.clear();
+        // Items that complete at once are processed in the same step (bounded by the length).
+        for _ in 0..=items.len() * 2 + 2 {
+            if self.finished.is_some() {
+                break;
+            }
+            let cfg_now = self.cfg_with_speed(cfg);
+            let it = items[self.current];
+            let here = self.last_pos.unwrap_or(inp.pos_enu_m);
+            match self.phase {
+                Phase::Enter => {
+                    match it {
+                        MissionItem::ChangeSpeed { speed_m_s } => {
+                            self.speed_xy_m_s = speed_m_s;
+                            self.advance(items);
+                            continue;
+                        }
+                        MissionItem::Ignored { .. } => {
+                            self.advance(items);
+                            continue;
+                        }
+                        MissionItem::Jump { target_seq, repeat } => {
+                            let n = &mut self.jumps[self.current];
+                            if *n < repeat {
+                                *n += 1;
+                                self.reached.push(self.current as u16);
+                                self.current = target_seq as usize;
+                                self.phase = Phase::Enter;
+                            } else {
+                                self.advance(items);
+                            }
+                            continue;
+                        }
+                        MissionItem::Delay { time_s } => {
+                            self.phase = Phase::Hold {
+                                at: here,
+                                until_s: inp.now_s + time_s,
+                            };
+                            continue;
+                        }
+                        MissionItem::ReturnToLaunch => {
+                            self.phase = Phase::Rtl(Rtl::start(&cfg_now, inp));
+                            continue;
+                        }
+                        MissionItem::Land { pos, heading_rad } => {
+                            if let Some(h) = heading_rad {
+                                self.yaw_rad = Some(yaw_enu_from_heading(h));
+                            }
+                            let xy = match pos {
+                                Some(p) => fr.origin.to_enu(&p.to_geo(&fr.home)),
+                                None => here,
+                            };
+                            self.phase = Phase::Land { xy };
+                            continue;
+                        }
+                        MissionItem::Takeoff {
+                            pos,
+                            has_latlon,
+                            heading_rad,
+                        } => {
+                            if let Some(h) = heading_rad {
+                                self.yaw_rad = Some(yaw_enu_from_heading(h));
+                            }
+                            let alt = fr
+                                .origin
+                                .to_enu(&pos.to_geo(&fr.home))
+                                .z
+                                .max(inp.home_enu_m.z + 0.5);
+                            let xy = if has_latlon {
+                                fr.origin.to_enu(&pos.to_geo(&fr.home))
+                            } else {
+                                inp.pos_enu_m
+                            };
+                            self.phase = Phase::InitialClimb {
+                                to: Vector3::new(inp.pos_enu_m.x, inp.pos_enu_m.y, alt),
+                            };
+                            let _ = xy;
+                            continue;
+                        }
+                        MissionItem::Waypoint { .. }
+                        | MissionItem::LoiterTime { .. }
+                        | MissionItem::LoiterUnlimited { .. } => {
+                            if let MissionItem::Waypoint {
+                                heading_rad: Some(h),
+                                ..
+                            } = it
+                            {
+                                self.yaw_rad = Some(yaw_enu_from_heading(h));
+                            }
+                            let mut to = self.local(fr, &it).unwrap_or(here);
+                            to.z = to.z.max(inp.home_enu_m.z + 0.5);
+                            if inp.landed {
+                                let climb = (inp.home_enu_m.z + cfg.takeoff_alt_m).max(to.z);
+                                self.phase = Phase::InitialClimb {
+                                    to: Vector3::new(inp.pos_enu_m.x, inp.pos_enu_m.y, climb),
+                                };
+                                // The climb belongs to this item; after it we fly to the point.
+                                if !matches!(it, MissionItem::Takeoff { .. }) {
+                                    self.last_pos = None;
+                                }
+                            } else {
+                                self.phase = Phase::Fly { to };
+                            }
+                            continue;
+                        }
+                    }
+                }
+                Phase::InitialClimb { to } => {
+                    if (inp.pos_enu_m.z - to.z).abs() < cfg.accept_radius_m.min(0.5) {
+                        if matches!(it, MissionItem::Takeoff { .. }) {
+                            self.last_pos = Some(to);
+                            self.advance(items);
+                        } else {
+                            let mut dest = self.local(fr, &it).unwrap_or(to);
+                            dest.z = dest.z.max(inp.home_enu_m.z + 0.5);
+                            self.phase = Phase::Fly { to: dest };
+                        }
+                        continue;
+                    }
+                    targets.push(stop_at(&cfg_now, to, self.yaw_rad));
+                    return;
+                }
+                Phase::Fly { to } => {
+                    let (hold_s, radius, fly_through) = match it {
+                        MissionItem::Waypoint {
+                            hold_s,
+                            accept_radius_m,
+                            ..
+                        } => (
+                            hold_s,
+                            accept_radius_m.unwrap_or(cfg.accept_radius_m),
+                            hold_s <= 0.0,
+                        ),
+                        _ => (0.0, cfg.accept_radius_m, false),
+                    };
+                    let dist = (inp.pos_enu_m - to).norm();
+                    self.min_dist_m = self.min_dist_m.min(dist);
+                    let ahead = if fly_through {
+                        self.lookahead(&cfg_now, fr, items, inp)
+                    } else {
+                        None
+                    };
+                    let reached = if fly_through && ahead.is_some() {
+                        dist <= radius || (self.ref_passed && dist > self.min_dist_m + 0.5)
+                    } else {
+                        dist <= radius && inp.vel_enu_m_s.norm() < 1.0
+                    };
+                    if reached {
+                        self.last_pos = Some(to);
+                        match it {
+                            MissionItem::LoiterUnlimited { .. } => {
+                                self.phase = Phase::HoldForever { at: to };
+                            }
+                            MissionItem::LoiterTime { time_s, .. } => {
+                                self.phase = Phase::Hold {
+                                    at: to,
+                                    until_s: inp.now_s + time_s,
+                                };
+                            }
+                            _ if hold_s > 0.0 => {
+                                self.phase = Phase::Hold {
+                                    at: to,
+                                    until_s: inp.now_s + hold_s,
+                                };
+                            }
+                            _ => self.advance(items),
+                        }
+                        continue;
+                    }
+                    let here_target = Target {
+                        pos_enu_m: to,
+                        yaw_rad: self.yaw_rad,
+                        pass_radius_m: if ahead.is_some() { Some(radius) } else { None },
+                        limits: cfg_now.limits,
+                    };
+                    if !self.ref_passed {
+                        targets.push(here_target);
+                    }
+                    if let Some(a) = ahead {
+                        targets.push(a);
+                    }
+                    if targets.is_empty() {
+                        targets.push(here_target);
+                    }
+                    return;
+                }
+                Phase::Hold { at, until_s } => {
+                    if inp.now_s >= until_s {
+                        self.advance(items);
+                        continue;
+                    }
+                    targets.push(stop_at(&cfg_now, at, self.yaw_rad));
+                    return;
+                }
+                Phase::HoldForever { at } => {
+                    targets.push(stop_at(&cfg_now, at, self.yaw_rad));
+                    return;
+                }
+                Phase::Land { xy } => {
+                    let d = inp.pos_enu_m - xy;
+                    let over = (d.x * d.x + d.y * d.y).sqrt() < cfg.accept_radius_m;
+                    if inp.landed && over {
+                        self.reached.push(self.current as u16);
+                        self.finished = Some(Finish::Landed);
+                        self.phase = Phase::Land { xy };
+                        targets.push(land_target(&cfg_now, xy, inp.home_enu_m.z, self.yaw_rad));
+                        return;
+                    }
+                    if !over && inp.pos_enu_m.z > inp.home_enu_m.z + 0.5 {
+                        targets.push(stop_at(
+                            &cfg_now,
+                            Vector3::new(xy.x, xy.y, inp.pos_enu_m.z.max(here.z)),
+                            self.yaw_rad,
+                        ));
+                    } else {
+                        targets.push(land_target(&cfg_now, xy, inp.home_enu_m.z, self.yaw_rad));
+                    }
+                    return;
+                }
+                Phase::Rtl(mut rtl) => {
+                    let t = rtl.step(&cfg_now, inp);
+                    self.phase = Phase::Rtl(rtl);
+                    if rtl.done() {
+                        self.reached.push(self.current as u16);
+                        self.finished = Some(Finish::Landed);
+                    }
+                    targets.push(t);
+                    return;
+                }
+            }
+        }
+        // Finished (or a pathological loop): stay on the ground after a landing, else hold.
+        if self.finished == Some(Finish::Landed) {
+            targets.push(land_target(
+                cfg,
+                inp.pos_enu_m,
+                inp.home_enu_m.z,
+                self.yaw_rad,
+            ));
+            return;
+        }
+        let at = self.last_pos.unwrap_or(inp.pos_enu_m);
+        targets.push(stop_at(cfg, at, self.yaw_rad));
+    }
+}

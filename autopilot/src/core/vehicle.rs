@@ -1,0 +1,898 @@
+//! The vehicle core: commander, navigation, mission and the cascade, stepped with vehicle time.
+//! The shell owns exactly one of these; everything here is synchronous and deterministic.
+
+use crate::control::{Cascade, CascadeConfig, ControlOutput, RefPoint};
+use crate::core::commander::{
+    self, Context, Denied, Event, GcsLossAction, LandedState, NavMode, PreArm, State,
+};
+use crate::core::geo::{yaw_enu_from_heading, GeoPoint, LocalOrigin};
+use crate::core::mission::exec::{Finish, Frame, MissionExec};
+use crate::core::mission::{self, ItemError, MissionStore, RawItem, ValidationLimits};
+use crate::core::nav::{land_target, stop_at, NavConfig, NavInput, Rtl};
+use crate::core::planner::{Limits, Planner, Target};
+use crate::params::ParamTable;
+use nalgebra::Vector3;
+use quad_model::{ix, Input4, State12};
+
+/// Land detector: this close to the ground and this slow, for this long.
+const LAND_ALT_M: f64 = 0.35;
+const LAND_SPEED_M_S: f64 = 0.25;
+const LAND_TIME_S: f64 = 1.0;
+
+/// The mission's state as MISSION_CURRENT reports it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MissionState {
+    /// No mission stored.
+    NoMission,
+    /// Stored, not started.
+    NotStarted,
+    /// Flying it.
+    Active,
+    /// Left mission mode before the end.
+    Paused,
+    /// Done.
+    Complete,
+}
+
+/// Something the shell should tell the ground stations.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Note {
+    /// STATUSTEXT.
+    Text {
+        /// MAV_SEVERITY (0 emergency .. 7 debug).
+        severity: u8,
+        /// Message.
+        text: String,
+    },
+    /// MISSION_ITEM_REACHED.
+    ItemReached(u16),
+    /// The current item changed (MISSION_CURRENT now).
+    CurrentChanged,
+}
+
+/// Home: where we armed.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Home {
+    /// Geodetic.
+    pub geo: GeoPoint,
+    /// Local ENU, m.
+    pub enu_m: Vector3<f64>,
+    /// Yaw at home, rad.
+    pub yaw_rad: f64,
+}
+
+/// Requests from ground stations, already typed and in SI units.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Request {
+    /// Arm.
+    Arm,
+    /// Disarm (force in the air).
+    Disarm {
+        /// Force.
+        force: bool,
+    },
+    /// Take off to an altitude above home (None: MIS_TAKEOFF_ALT).
+    Takeoff {
+        /// Altitude above home, m.
+        rel_alt_m: Option<f64>,
+    },
+    /// Change mode.
+    SetMode(NavMode),
+    /// Start the mission at an item (None: current).
+    MissionStart {
+        /// First item.
+        first: Option<u16>,
+    },
+    /// Go to a point and hold (None lat/lon: keep; None alt: keep).
+    Reposition {
+        /// Latitude, deg.
+        lat_deg: Option<f64>,
+        /// Longitude, deg.
+        lon_deg: Option<f64>,
+        /// Altitude AMSL, m.
+        alt_amsl_m: Option<f64>,
+        /// Heading, rad (None: keep).
+        heading_rad: Option<f64>,
+    },
+    /// New cruise speed (None: default).
+    ChangeSpeed {
+        /// m/s.
+        speed_m_s: Option<f64>,
+    },
+}
+
+/// What the vehicle is doing in the air.
+#[derive(Clone, Debug, PartialEq)]
+enum Activity {
+    Idle,
+    Hold(Target),
+    Takeoff(Target),
+    Mission(MissionExec),
+    Rtl(Rtl),
+    Land(Vector3<f64>),
+}
+
+/// Controller internals for telemetry.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ControlStats {
+    /// Estimated extra mass, kg.
+    pub extra_mass_kg: Option<f64>,
+    /// Softened constraints in the last step.
+    pub softened: u32,
+    /// Steps that used the fallback so far.
+    pub fallbacks: u64,
+    /// Solve time of the last step, µs (measured by the shell).
+    pub solve_us: f64,
+    /// Active controller (0 linear, 1 nonlinear).
+    pub active: u8,
+}
+
+/// The core.
+#[derive(Debug)]
+pub struct Vehicle {
+    /// Parameters (the shell applies PARAM_SET here).
+    pub params: ParamTable,
+    params_gen: u64,
+    cascade: Option<Cascade>,
+    cascade_error: Option<String>,
+    state: State,
+    mode: NavMode,
+    activity: Activity,
+    mission: MissionStore,
+    mission_current: u16,
+    mission_state: MissionState,
+    origin: LocalOrigin,
+    home: Option<Home>,
+    x: Option<State12>,
+    now_s: f64,
+    plant_alive: bool,
+    planner: Option<Planner>,
+    targets: Vec<Target>,
+    refs: Vec<RefPoint>,
+    last_control_s: Option<f64>,
+    u: Input4,
+    low_since: Option<f64>,
+    touchdown_s: Option<f64>,
+    speed_override: Option<f64>,
+    stats: ControlStats,
+    nmpc_warned: bool,
+    notes: Vec<Note>,
+    pending_takeoff_alt: Option<f64>,
+    pending_reposition: Option<Target>,
+}
+
+impl Vehicle {
+    /// A vehicle whose local frame is anchored at `origin` (the plant's (0,0,0)).
+    pub fn new(params: ParamTable, origin: GeoPoint) -> Self {
+        let mut v = Self {
+            params,
+            params_gen: u64::MAX,
+            cascade: None,
+            cascade_error: None,
+            state: State::Disarmed,
+            mode: NavMode::Hold,
+            activity: Activity::Idle,
+            mission: MissionStore::default(),
+            mission_current: 0,
+            mission_state: MissionState::NoMission,
+            origin: LocalOrigin(origin),
+            home: None,
+            x: None,
+            now_s: 0.0,
+            plant_alive: false,
+            planner: None,
+            targets: vec![],
+            refs: vec![],
+            last_control_s: None,
+            u: Input4::zeros(),
+            low_since: None,
+            touchdown_s: None,
+            speed_override: None,
+            stats: ControlStats::default(),
+            nmpc_warned: false,
+            notes: vec![],
+            pending_takeoff_alt: None,
+            pending_reposition: None,
+        };
+        v.rebuild_if_needed();
+        v
+    }
+
+    /// The cascade configuration the parameters describe.
+    pub fn cascade_config(p: &ParamTable) -> CascadeConfig {
+        CascadeConfig {
+            ts_s: p.get("MPC_TS"),
+            horizon: p.get("MPC_N") as usize,
+            q_diag: [
+                vec![
+                    p.get("MPC_QX_W"),
+                    p.get("MPC_QX_ANG"),
+                    p.get("MPC_QX_VEL"),
+                    p.get("MPC_QX_POS"),
+                ],
+                vec![
+                    p.get("MPC_QY_W"),
+                    p.get("MPC_QY_ANG"),
+                    p.get("MPC_QY_VEL"),
+                    p.get("MPC_QY_POS"),
+                ],
+                vec![p.get("MPC_QZ_VEL"), p.get("MPC_QZ_POS")],
+                vec![p.get("MPC_QYAW_RATE"), p.get("MPC_QYAW_ANG")],
+            ],
+            r: [
+                p.get("MPC_RX"),
+                p.get("MPC_RY"),
+                p.get("MPC_RZ"),
+                p.get("MPC_RYAW"),
+            ],
+            observer_poles: [
+                p.get("MPC_OBS_P1"),
+                p.get("MPC_OBS_P2"),
+                p.get("MPC_OBS_P3"),
+            ],
+        }
+    }
+
+    fn nav_config(&self) -> NavConfig {
+        let p = &self.params;
+        NavConfig {
+            limits: Limits {
+                speed_xy_m_s: self.speed_override.unwrap_or(p.get("MPC_XY_CRUISE")),
+                speed_up_m_s: p.get("MPC_Z_VEL_UP"),
+                speed_down_m_s: p.get("MPC_Z_VEL_DN"),
+                accel_m_s2: p.get("MPC_ACC_MAX"),
+                yaw_rate_rad_s: p.get("MPC_YAW_RATE").to_radians(),
+            },
+            accept_radius_m: p.get("NAV_ACC_RAD"),
+            takeoff_alt_m: p.get("MIS_TAKEOFF_ALT"),
+            rtl_alt_m: p.get("RTL_RETURN_ALT"),
+            land_speed_m_s: p.get("MPC_LAND_SPEED"),
+        }
+    }
+
+    /// Rebuild the cascade when parameters changed (runtime ones take effect at the next step).
+    fn rebuild_if_needed(&mut self) {
+        if self.params.generation() == self.params_gen {
+            return;
+        }
+        self.params_gen = self.params.generation();
+        let cfg = Self::cascade_config(&self.params);
+        if self
+            .cascade
+            .as_ref()
+            .map(|c| c.config() == &cfg)
+            .unwrap_or(false)
+        {
+            return;
+        }
+        match Cascade::new(&cfg) {
+            Ok(c) => {
+                self.cascade = Some(c);
+                self.cascade_error = None;
+            }
+            Err(e) => {
+                // Keep flying the previous controller if there is one.
+                self.note(3, format!("controller rebuild failed: {e}"));
+                self.cascade_error = Some(e.to_string());
+            }
+        }
+        let want_nl = self.params.get("MPC_CONTROLLER") as u8 == 1;
+        if want_nl && !self.nmpc_warned {
+            self.note(
+                4,
+                "MPC_CONTROLLER=1: nonlinear MPC not available yet, flying the linear cascade"
+                    .into(),
+            );
+            self.nmpc_warned = true;
+        }
+        if !want_nl {
+            self.nmpc_warned = false;
+        }
+    }
+
+    fn note(&mut self, severity: u8, text: String) {
+        self.notes.push(Note::Text { severity, text });
+    }
+
+    /// Drain pending notes.
+    pub fn take_notes(&mut self) -> Vec<Note> {
+        std::mem::take(&mut self.notes)
+    }
+
+    // ---- queries for telemetry -------------------------------------------------------------
+
+    /// Commander state.
+    pub fn state(&self) -> State {
+        self.state
+    }
+    /// Reported mode.
+    pub fn mode(&self) -> NavMode {
+        self.mode
+    }
+    /// Armed?
+    pub fn armed(&self) -> bool {
+        self.state.armed()
+    }
+    /// Vehicle time of the last plant state, s.
+    pub fn now_s(&self) -> f64 {
+        self.now_s
+    }
+    /// The latest state estimate.
+    pub fn estimate(&self) -> Option<&State12> {
+        self.x.as_ref()
+    }
+    /// Home.
+    pub fn home(&self) -> Option<&Home> {
+        self.home.as_ref()
+    }
+    /// Local frame origin.
+    pub fn origin(&self) -> &LocalOrigin {
+        &self.origin
+    }
+    /// Re-anchor the local frame (from the plant's own lat/lon, before arming).
+    pub fn set_origin(&mut self, origin: GeoPoint) {
+        if !self.armed() {
+            self.origin = LocalOrigin(origin);
+            if let Some(h) = self.home {
+                self.home = Some(Home {
+                    geo: self.origin.to_geo(&h.enu_m),
+                    ..h
+                });
+            }
+        }
+    }
+    /// The stored mission.
+    pub fn mission(&self) -> &MissionStore {
+        &self.mission
+    }
+    /// MISSION_CURRENT seq.
+    pub fn mission_current(&self) -> u16 {
+        match &self.activity {
+            Activity::Mission(e) => {
+                (e.current() as u16).min(self.mission.len().saturating_sub(1) as u16)
+            }
+            _ => self.mission_current,
+        }
+    }
+    /// MISSION_CURRENT mission_state.
+    pub fn mission_state(&self) -> MissionState {
+        self.mission_state
+    }
+    /// Landed state.
+    pub fn landed_state(&self) -> LandedState {
+        let landing = match &self.activity {
+            Activity::Mission(e) => e.is_landing(),
+            Activity::Rtl(r) => matches!(r.phase, crate::core::nav::RtlPhase::Land),
+            Activity::Land(_) => true,
+            _ => false,
+        };
+        self.state.landed_state(landing)
+    }
+    /// Pre-arm checks now.
+    pub fn prearm(&self) -> PreArm {
+        PreArm {
+            plant_link_alive: self.plant_alive,
+            estimate_valid: self.x.is_some(),
+            home_set: self.home.is_some(),
+            controller_ready: self.cascade.is_some(),
+        }
+    }
+    /// Controller internals.
+    pub fn control_stats(&self) -> ControlStats {
+        self.stats
+    }
+    /// The rotor commands now (held between control steps; zero when disarmed).
+    pub fn actuators(&self) -> Input4 {
+        if self.armed() && self.state != State::ArmedOnGround {
+            self.u
+        } else {
+            Input4::zeros()
+        }
+    }
+    /// The reference now (for logging and telemetry).
+    pub fn reference(&self) -> Option<RefPoint> {
+        self.planner.map(|p| p.ref_point())
+    }
+
+    // ---- events from the shell ------------------------------------------------------------
+
+    /// The plant link state (from the shell's wall-clock watchdog).
+    pub fn set_plant_alive(&mut self, alive: bool) {
+        if self.plant_alive && !alive {
+            self.note(2, "plant link lost: stopped commanding".into());
+            if self.armed() {
+                let _ = self.apply(Event::PlantLost);
+            }
+            self.x = None;
+        }
+        if !self.plant_alive && alive {
+            self.note(6, "plant link up".into());
+        }
+        self.plant_alive = alive;
+    }
+
+    /// Ground-station link lost (from the shell's wall-clock watchdog).
+    pub fn gcs_lost(&mut self) {
+        let action = GcsLossAction::from_param(self.params.get("NAV_DLL_ACT"));
+        if self.state == State::Mission {
+            self.note(2, format!("ground station link lost: {action:?}"));
+            let _ = self.apply(Event::GcsLost(action));
+        }
+    }
+
+    fn ctx(&self) -> Context {
+        Context {
+            prearm: self.prearm(),
+            has_mission: !self.mission.is_empty(),
+        }
+    }
+
+    /// Run an event through the commander and start what the new state needs.
+    fn apply(&mut self, ev: Event) -> Result<(), Denied> {
+        let next = commander::transition(self.state, self.mode, ev, &self.ctx())?;
+        let (old, old_mode) = (self.state, self.mode);
+        self.state = next.state;
+        self.mode = next.mode;
+        if old != next.state || matches!(ev, Event::Takeoff | Event::Reposition) {
+            self.enter(old, ev);
+        }
+        if old_mode != self.mode {
+            self.note(6, format!("mode {:?}", self.mode));
+        }
+        Ok(())
+    }
+
+    fn nav_input(&self) -> Option<NavInput> {
+        let x = self.x.as_ref()?;
+        let home = self.home?;
+        Some(NavInput {
+            now_s: self.now_s,
+            pos_enu_m: Vector3::new(x[ix::X], x[ix::Y], x[ix::Z]),
+            vel_enu_m_s: Vector3::new(x[ix::VX], x[ix::VY], x[ix::VZ]),
+            home_enu_m: home.enu_m,
+            landed: self
+                .low_since
+                .map(|t| self.now_s - t >= LAND_TIME_S)
+                .unwrap_or(false),
+        })
+    }
+
+    fn hold_here(&self) -> Target {
+        let cfg = self.nav_config();
+        let p = self.planner.unwrap_or_else(|| {
+            let x = self.x.unwrap_or_else(State12::zeros);
+            Planner::at_rest(Vector3::new(x[ix::X], x[ix::Y], x[ix::Z]), x[ix::YAW])
+        });
+        let v = p.vel_enu_m_s;
+        let stop = p.pos_enu_m + v * v.norm() / (2.0 * cfg.limits.accel_m_s2);
+        stop_at(&cfg, stop, None)
+    }
+
+    fn enter(&mut self, old: State, ev: Event) {
+        let cfg = self.nav_config();
+        let Some(inp) = self.nav_input() else {
+            self.activity = Activity::Idle;
+            return;
+        };
+        if !old.armed() && self.state.armed() {
+            // Home is where we arm.
+            let x = self.x.unwrap_or_else(State12::zeros);
+            self.home = Some(Home {
+                geo: self.origin.to_geo(&inp.pos_enu_m),
+                enu_m: inp.pos_enu_m,
+                yaw_rad: x[ix::YAW],
+            });
+            self.planner = Some(Planner::at_rest(inp.pos_enu_m, x[ix::YAW]));
+            self.last_control_s = None;
+            self.touchdown_s = None;
+            self.speed_override = None;
+            self.note(6, "armed".into());
+        }
+        if old.armed() && !self.state.armed() {
+            self.note(6, "disarmed".into());
+        }
+        let home = self.home.map(|h| h.enu_m).unwrap_or(inp.pos_enu_m);
+        if old == State::Mission
+            && self.state != State::Mission
+            && self.mission_state == MissionState::Active
+        {
+            if let Activity::Mission(e) = &self.activity {
+                self.mission_current =
+                    (e.current() as u16).min(self.mission.len().saturating_sub(1) as u16);
+            }
+            self.mission_state = MissionState::Paused;
+        }
+        self.activity = match self.state {
+            State::Disarmed | State::ArmedOnGround => Activity::Idle,
+            State::Landed => {
+                self.touchdown_s = Some(self.now_s);
+                match &self.activity {
+                    Activity::Mission(_) | Activity::Rtl(_) | Activity::Land(_) => {
+                        self.activity.clone()
+                    }
+                    _ => Activity::Land(inp.pos_enu_m),
+                }
+            }
+            State::Takeoff => {
+                let alt = match ev {
+                    Event::Takeoff => self.pending_takeoff_alt.take(),
+                    _ => None,
+                }
+                .unwrap_or(cfg.takeoff_alt_m);
+                let xy = if matches!(old, State::ArmedOnGround | State::Landed | State::Disarmed) {
+                    inp.pos_enu_m
+                } else {
+                    self.hold_here().pos_enu_m
+                };
+                Activity::Takeoff(stop_at(&cfg, Vector3::new(xy.x, xy.y, home.z + alt), None))
+            }
+            State::Hold => match ev {
+                Event::Reposition => Activity::Hold(
+                    self.pending_reposition
+                        .take()
+                        .unwrap_or_else(|| self.hold_here()),
+                ),
+                Event::TakeoffDone => match &self.activity {
+                    Activity::Takeoff(t) => Activity::Hold(*t),
+                    _ => Activity::Hold(self.hold_here()),
+                },
+                _ => Activity::Hold(self.hold_here()),
+            },
+            State::Mission => {
+                let start = if self.mission_state == MissionState::Complete {
+                    0
+                } else {
+                    self.mission_current as usize
+                };
+                self.mission_state = MissionState::Active;
+                self.notes.push(Note::CurrentChanged);
+                Activity::Mission(MissionExec::new(self.mission.len(), start))
+            }
+            State::Rtl => Activity::Rtl(Rtl::start(&cfg, &inp)),
+            State::Land => Activity::Land(inp.pos_enu_m),
+        };
+        if self.state == State::Takeoff || self.state == State::Mission {
+            // Taking off from the ground: the reference starts where the vehicle is.
+            if matches!(old, State::ArmedOnGround | State::Landed | State::Disarmed) {
+                let x = self.x.unwrap_or_else(State12::zeros);
+                self.planner = Some(Planner::at_rest(inp.pos_enu_m, x[ix::YAW]));
+                self.low_since = None;
+            }
+        }
+    }
+
+    /// A ground-station request. Idempotent where the state already matches.
+    pub fn request(&mut self, r: Request) -> Result<(), Denied> {
+        match r {
+            Request::Arm => self.apply(Event::Arm),
+            Request::Disarm { force } => self.apply(Event::Disarm { force }),
+            Request::Takeoff { rel_alt_m } => {
+                if self.state == State::Takeoff && rel_alt_m.is_none() {
+                    return Ok(()); // resend of the same takeoff
+                }
+                self.pending_takeoff_alt = rel_alt_m;
+                self.apply(Event::Takeoff)
+            }
+            Request::SetMode(m) => {
+                if m == self.mode && self.state.armed() {
+                    return Ok(());
+                }
+                if m == NavMode::Takeoff {
+                    self.pending_takeoff_alt = None;
+                    return self.apply(Event::Takeoff).or_else(|e| match self.state {
+                        State::Disarmed => self.apply(Event::SetMode(m)),
+                        _ => Err(e),
+                    });
+                }
+                self.apply(Event::SetMode(m))
+            }
+            Request::MissionStart { first } => {
+                if let Some(f) = first {
+                    if (f as usize) < self.mission.len() {
+                        self.mission_current = f;
+                        if self.mission_state != MissionState::Active {
+                            self.mission_state = MissionState::NotStarted;
+                        }
+                    }
+                }
+                if self.state == State::Mission {
+                    return Ok(());
+                }
+                if !self.armed() {
+                    // MISSION_START while disarmed selects the mission; arming starts it.
+                    return self.apply(Event::SetMode(NavMode::Mission));
+                }
+                self.apply(Event::SetMode(NavMode::Mission))
+            }
+            Request::Reposition {
+                lat_deg,
+                lon_deg,
+                alt_amsl_m,
+                heading_rad,
+            } => {
+                let cfg = self.nav_config();
+                let here = self.hold_here().pos_enu_m;
+                let cur = self.origin.to_geo(&here);
+                let g = GeoPoint {
+                    lat_deg: lat_deg.unwrap_or(cur.lat_deg),
+                    lon_deg: lon_deg.unwrap_or(cur.lon_deg),
+                    alt_amsl_m: alt_amsl_m.unwrap_or(cur.alt_amsl_m),
+                };
+                let mut to = self.origin.to_enu(&g);
+                if let Some(h) = self.home {
+                    to.z = to.z.max(h.enu_m.z + 0.5);
+                    let d = to - h.enu_m;
+                    if (d.x * d.x + d.y * d.y).sqrt() > self.params.get("MIS_DIST_MAX") {
+                        return Err(Denied::OnGround("reposition beyond MIS_DIST_MAX"));
+                    }
+                }
+                self.pending_reposition =
+                    Some(stop_at(&cfg, to, heading_rad.map(yaw_enu_from_heading)));
+                let r = self.apply(Event::Reposition);
+                self.pending_reposition = None;
+                r
+            }
+            Request::ChangeSpeed { speed_m_s } => {
+                self.speed_override = speed_m_s;
+                Ok(())
+            }
+        }
+    }
+
+    /// Validate and store a mission (nothing changes on refusal).
+    pub fn store_mission(&mut self, raw: Vec<RawItem>) -> Result<(), ItemError> {
+        let items = mission::validate(
+            &raw,
+            self.home.as_ref().map(|h| &h.geo),
+            &self.validation_limits(),
+        )?;
+        self.mission.replace(raw, items);
+        self.mission_current = 0;
+        self.mission_state = if self.mission.is_empty() {
+            MissionState::NoMission
+        } else {
+            MissionState::NotStarted
+        };
+        if self.state == State::Mission {
+            // A new mission in flight: restart it from the first item.
+            self.activity = Activity::Mission(MissionExec::new(self.mission.len(), 0));
+            self.mission_state = MissionState::Active;
+        }
+        self.notes.push(Note::CurrentChanged);
+        Ok(())
+    }
+
+    /// Validation limits from parameters.
+    pub fn validation_limits(&self) -> ValidationLimits {
+        ValidationLimits {
+            max_dist_m: self.params.get("MIS_DIST_MAX"),
+            max_alt_m: self.params.get("MIS_ALT_MAX"),
+        }
+    }
+
+    /// Check one item on arrival.
+    pub fn check_item(&self, raw: &RawItem) -> Result<(), ItemError> {
+        mission::validate_one(
+            raw,
+            self.home.as_ref().map(|h| &h.geo),
+            &self.validation_limits(),
+        )
+        .map(|_| ())
+    }
+
+    /// Remove the mission (refused while flying it).
+    pub fn clear_mission(&mut self) -> Result<(), Denied> {
+        if self.state == State::Mission {
+            return Err(Denied::NoMission);
+        }
+        self.mission.clear();
+        self.mission_current = 0;
+        self.mission_state = MissionState::NoMission;
+        self.notes.push(Note::CurrentChanged);
+        Ok(())
+    }
+
+    /// MISSION_SET_CURRENT.
+    pub fn set_current(&mut self, seq: u16) -> bool {
+        if (seq as usize) >= self.mission.len() {
+            return false;
+        }
+        self.mission_current = seq;
+        if let Activity::Mission(_) = self.activity {
+            self.activity = Activity::Mission(MissionExec::new(self.mission.len(), seq as usize));
+        } else if self.mission_state == MissionState::Complete {
+            self.mission_state = MissionState::NotStarted;
+        }
+        self.notes.push(Note::CurrentChanged);
+        true
+    }
+
+    // ---- the plant tick ---------------------------------------------------------------------
+
+    /// A new state from the plant at vehicle time `now_s`. Returns true when a control step is
+    /// due (the shell then calls [`Vehicle::control_step`], timing it).
+    pub fn on_state(&mut self, now_s: f64, x: State12) -> bool {
+        if !x.iter().all(|v| v.is_finite()) {
+            self.x = None;
+            return false;
+        }
+        self.now_s = now_s;
+        self.x = Some(x);
+        self.plant_alive = true;
+        self.rebuild_if_needed();
+        if self.home.is_none() {
+            self.home = Some(Home {
+                geo: self
+                    .origin
+                    .to_geo(&Vector3::new(x[ix::X], x[ix::Y], x[ix::Z])),
+                enu_m: Vector3::new(x[ix::X], x[ix::Y], x[ix::Z]),
+                yaw_rad: x[ix::YAW],
+            });
+            self.note(6, "home set".into());
+        }
+        // Land detector.
+        let home_z = self.home.map(|h| h.enu_m.z).unwrap_or(0.0);
+        let low = x[ix::Z] - home_z < LAND_ALT_M && x[ix::VZ].abs() < LAND_SPEED_M_S;
+        if low {
+            self.low_since.get_or_insert(now_s);
+        } else {
+            self.low_since = None;
+        }
+        if !self.armed() {
+            return false;
+        }
+        let ts = self
+            .cascade
+            .as_ref()
+            .map(|c| c.config().ts_s)
+            .unwrap_or(0.1);
+        let due = match self.last_control_s {
+            None => true,
+            Some(t) => now_s - t >= ts - 1e-6,
+        };
+        if due {
+            self.navigate(ts);
+        }
+        due && self.cascade.is_some()
+    }
+
+    fn navigate(&mut self, ts: f64) {
+        let Some(inp) = self.nav_input() else { return };
+        let cfg = self.nav_config();
+        self.targets.clear();
+        let mut events = vec![];
+        match &mut self.activity {
+            Activity::Idle => {}
+            Activity::Hold(t) => self.targets.push(*t),
+            Activity::Takeoff(t) => {
+                self.targets.push(*t);
+                if (inp.pos_enu_m.z - t.pos_enu_m.z).abs() < 0.3 {
+                    events.push(Event::TakeoffDone);
+                }
+            }
+            Activity::Land(xy) => {
+                self.targets
+                    .push(land_target(&cfg, *xy, inp.home_enu_m.z, None));
+                if inp.landed && self.state == State::Land {
+                    events.push(Event::TouchedDown);
+                }
+            }
+            Activity::Rtl(r) => {
+                self.targets.push(r.step(&cfg, &inp));
+                if r.done() && self.state == State::Rtl {
+                    events.push(Event::TouchedDown);
+                }
+            }
+            Activity::Mission(exec) => {
+                let home = self.home.expect("nav_input has home");
+                let fr = Frame {
+                    origin: self.origin,
+                    home: home.geo,
+                };
+                let before = exec.current();
+                exec.step(&cfg, &fr, self.mission.items(), &inp, &mut self.targets);
+                for seq in exec.take_reached() {
+                    self.notes.push(Note::ItemReached(seq));
+                }
+                if exec.current() != before {
+                    self.notes.push(Note::CurrentChanged);
+                }
+                match exec.finished() {
+                    Some(Finish::Hold) if self.state == State::Mission => {
+                        self.mission_state = MissionState::Complete;
+                        self.mission_current = self.mission.len().saturating_sub(1) as u16;
+                        self.notes.push(Note::Text {
+                            severity: 6,
+                            text: "mission complete".into(),
+                        });
+                        events.push(Event::MissionDoneInAir);
+                    }
+                    Some(Finish::Landed) if self.state == State::Mission => {
+                        self.mission_state = MissionState::Complete;
+                        self.mission_current = self.mission.len().saturating_sub(1) as u16;
+                        self.notes.push(Note::Text {
+                            severity: 6,
+                            text: "mission complete, landed".into(),
+                        });
+                        events.push(Event::TouchedDown);
+                    }
+                    _ => {}
+                }
+            }
+        }
+        // Touchdown -> disarm after the delay.
+        if self.state == State::Landed {
+            let delay = self.params.get("COM_DISARM_LAND");
+            let t0 = *self.touchdown_s.get_or_insert(self.now_s);
+            if self.now_s - t0 >= delay {
+                events.push(Event::DisarmDelayElapsed);
+            }
+        }
+        for ev in events {
+            if let Err(e) = self.apply(ev) {
+                self.note(4, e.to_string());
+            }
+        }
+        if !self.armed() {
+            return;
+        }
+        // Advance the reference one period and preview the horizon.
+        let n = self
+            .cascade
+            .as_ref()
+            .map(|c| c.config().horizon)
+            .unwrap_or(1);
+        if self.targets.is_empty() {
+            if let Some(p) = self.planner {
+                self.targets.push(stop_at(&cfg, p.pos_enu_m, None));
+            }
+        }
+        if let Some(p) = self.planner.as_mut() {
+            if self.last_control_s.is_some() {
+                let passed = p.advance(&self.targets, ts);
+                if passed > 0 {
+                    if let Activity::Mission(e) = &mut self.activity {
+                        e.on_ref_passed();
+                    }
+                    self.targets.remove(0);
+                }
+            }
+            p.preview(&self.targets, ts, n, &mut self.refs);
+        }
+    }
+
+    /// Run the cascade on the current estimate and reference (the shell times this call).
+    pub fn control_step(&mut self) {
+        self.last_control_s = Some(self.now_s);
+        let (Some(c), Some(x)) = (self.cascade.as_mut(), self.x.as_ref()) else {
+            return;
+        };
+        if self.refs.is_empty() {
+            return;
+        }
+        let out: ControlOutput = c.step(self.now_s, x, &self.refs);
+        let finite = out.u.iter().all(|v| v.is_finite());
+        if out.fallback || !finite {
+            self.stats.fallbacks += 1;
+            if self.stats.fallbacks == 1 || self.stats.fallbacks.is_multiple_of(100) {
+                self.note(
+                    4,
+                    format!("controller fallback used ({} steps)", self.stats.fallbacks),
+                );
+            }
+        }
+        self.u = if finite {
+            out.u
+        } else {
+            quad_model::trim_input(&quad_model::Params::nominal())
+        };
+        self.stats.extra_mass_kg = out.extra_mass_kg;
+        self.stats.softened = out.softened;
+        self.stats.active = 0;
+    }
+
+    /// Record the solve time the shell measured.
+    pub fn set_solve_time_us(&mut self, us: f64) {
+        self.stats.solve_us = us;
+    }
+}

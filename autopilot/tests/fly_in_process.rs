@@ -1,0 +1,242 @@
+//! The core flown against the model in process (no sockets): takeoff, a mission with
+//! fly-through and stop waypoints, a speed change, RTL, landing and auto-disarm, judged on the
+//! simulated truth.
+
+use autopilot::core::commander::{NavMode, State};
+use autopilot::core::geo::{GeoPoint, LocalOrigin};
+use autopilot::core::mission::item::{cmd, frame};
+use autopilot::core::mission::RawItem;
+use autopilot::core::vehicle::{MissionState, Note, Request, Vehicle};
+use autopilot::params::ParamTable;
+use nalgebra::Vector3;
+use quad_model::{ix, rk4_step, Params, State12};
+
+const ORIGIN: GeoPoint = GeoPoint {
+    lat_deg: 47.397742,
+    lon_deg: 8.545594,
+    alt_amsl_m: 488.0,
+};
+
+/// A plant with a flat ground at z = 0, stepped at 1 kHz, sampled every 10 ms.
+struct Sim {
+    p: Params,
+    x: State12,
+    t_s: f64,
+}
+
+impl Sim {
+    fn step_10ms(&mut self, u: &quad_model::Input4) {
+        for _ in 0..10 {
+            self.x = rk4_step(&self.p, &self.x, u, &Vector3::zeros(), 0.001);
+            if self.x[ix::Z] <= 0.0 {
+                self.x[ix::Z] = 0.0;
+                if self.x[ix::VZ] < 0.0 {
+                    self.x[ix::VZ] = 0.0;
+                }
+                for k in [ix::VX, ix::VY, ix::WX, ix::WY, ix::WZ, ix::ROLL, ix::PITCH] {
+                    self.x[k] = 0.0;
+                }
+            }
+        }
+        self.t_s += 0.01;
+    }
+}
+
+fn run_until(
+    v: &mut Vehicle,
+    sim: &mut Sim,
+    max_s: f64,
+    notes: &mut Vec<Note>,
+    mut done: impl FnMut(&Vehicle, &Sim) -> bool,
+) -> bool {
+    let end = sim.t_s + max_s;
+    while sim.t_s < end {
+        if v.on_state(sim.t_s, sim.x) {
+            v.control_step();
+        }
+        notes.extend(v.take_notes());
+        let u = v.actuators();
+        sim.step_10ms(&u);
+        if done(v, sim) {
+            return true;
+        }
+    }
+    false
+}
+
+fn wp(seq: u16, east_m: f64, north_m: f64, alt_m: f32, hold_s: f32, radius_m: f32) -> RawItem {
+    let g = LocalOrigin(ORIGIN).to_geo(&Vector3::new(east_m, north_m, 0.0));
+    RawItem {
+        seq,
+        frame: frame::GLOBAL_RELATIVE_ALT_INT,
+        command: cmd::WAYPOINT,
+        current: (seq == 0) as u8,
+        autocontinue: 1,
+        params: [hold_s, radius_m, 0.0, f32::NAN],
+        x: (g.lat_deg * 1e7).round() as i32,
+        y: (g.lon_deg * 1e7).round() as i32,
+        z: alt_m,
+    }
+}
+
+#[test]
+fn takeoff_mission_rtl_land_disarm() {
+    let mut v = Vehicle::new(ParamTable::new(), ORIGIN);
+    let mut sim = Sim {
+        p: Params::nominal(),
+        x: State12::zeros(),
+        t_s: 0.0,
+    };
+    let mut notes = vec![];
+    run_until(&mut v, &mut sim, 0.5, &mut notes, |_, _| false);
+    assert!(v.prearm().armable(), "{:?}", v.prearm().check());
+
+    // Takeoff to MIS_TAKEOFF_ALT (2.5 m) and hold.
+    v.request(Request::Arm).unwrap();
+    v.request(Request::Takeoff { rel_alt_m: None }).unwrap();
+    assert!(
+        run_until(&mut v, &mut sim, 30.0, &mut notes, |v, _| v.state()
+            == State::Hold),
+        "no hold after takeoff"
+    );
+    assert!(
+        (sim.x[ix::Z] - 2.5).abs() < 0.4,
+        "z after takeoff {}",
+        sim.x[ix::Z]
+    );
+
+    // Mission: fly-through, speed change, stop waypoint with hold, then RTL.
+    let speed = RawItem {
+        seq: 1,
+        frame: frame::MISSION,
+        command: cmd::CHANGE_SPEED,
+        current: 0,
+        autocontinue: 1,
+        params: [1.0, 1.0, -1.0, 0.0],
+        x: 0,
+        y: 0,
+        z: f32::NAN,
+    };
+    let rtl = RawItem {
+        seq: 4,
+        frame: frame::MISSION,
+        command: cmd::RTL,
+        params: [f32::NAN; 4],
+        z: 0.0,
+        x: 0,
+        y: 0,
+        ..speed
+    };
+    let mission = vec![
+        wp(0, 6.0, 0.0, 3.0, 0.0, 1.0),
+        speed,
+        wp(2, 6.0, 6.0, 3.0, 0.0, 1.0),
+        wp(3, 0.0, 6.0, 3.0, 1.0, 0.5),
+        rtl,
+    ];
+    v.store_mission(mission).unwrap();
+    assert_eq!(v.mission_state(), MissionState::NotStarted);
+    v.request(Request::SetMode(NavMode::Mission)).unwrap();
+    let mut max_tilt = 0.0f64;
+    let mut max_alt = 0.0f64;
+    let finished = run_until(&mut v, &mut sim, 300.0, &mut notes, |v, s| {
+        max_tilt = max_tilt.max(s.x[ix::ROLL].abs()).max(s.x[ix::PITCH].abs());
+        max_alt = max_alt.max(s.x[ix::Z]);
+        !v.armed()
+    });
+    assert!(
+        finished,
+        "mission did not end disarmed; state {:?} at {:?}",
+        v.state(),
+        sim.x
+    );
+    assert_eq!(v.mission_state(), MissionState::Complete);
+    let reached: Vec<u16> = notes
+        .iter()
+        .filter_map(|n| {
+            if let Note::ItemReached(s) = n {
+                Some(*s)
+            } else {
+                None
+            }
+        })
+        .collect();
+    assert_eq!(
+        reached,
+        vec![0, 1, 2, 3, 4],
+        "every item reached once, in order"
+    );
+    // Back home on the ground.
+    let home_dist = (sim.x[ix::X].powi(2) + sim.x[ix::Y].powi(2)).sqrt();
+    assert!(home_dist < 1.0, "landed {home_dist} m from home");
+    assert!(sim.x[ix::Z] < 0.05);
+    assert!(
+        max_alt > 4.5,
+        "RTL should climb to RTL_RETURN_ALT (5 m); max {max_alt}"
+    );
+    assert!(max_tilt < 0.2, "tilt {max_tilt}");
+}
+
+#[test]
+fn mission_from_the_ground_takes_off_first_and_land_item_disarms() {
+    let mut v = Vehicle::new(ParamTable::new(), ORIGIN);
+    let mut sim = Sim {
+        p: Params::nominal(),
+        x: State12::zeros(),
+        t_s: 0.0,
+    };
+    let mut notes = vec![];
+    run_until(&mut v, &mut sim, 0.2, &mut notes, |_, _| false);
+    let land = RawItem {
+        seq: 1,
+        frame: frame::GLOBAL_RELATIVE_ALT_INT,
+        command: cmd::LAND,
+        params: [f32::NAN; 4],
+        z: 0.0,
+        ..wp(1, 3.0, 0.0, 0.0, 0.0, 0.0)
+    };
+    v.store_mission(vec![wp(0, 3.0, 0.0, 2.0, 0.0, 0.5), land])
+        .unwrap();
+    // MAVSDK order: arm, then start_mission (DO_SET_MODE mission).
+    v.request(Request::Arm).unwrap();
+    v.request(Request::SetMode(NavMode::Mission)).unwrap();
+    let mut max_alt = 0.0f64;
+    assert!(run_until(&mut v, &mut sim, 200.0, &mut notes, |v, s| {
+        max_alt = max_alt.max(s.x[ix::Z]);
+        !v.armed()
+    }));
+    assert!(max_alt > 1.8);
+    assert!(
+        (sim.x[ix::X] - 3.0).abs() < 0.6,
+        "landed at x {}",
+        sim.x[ix::X]
+    );
+    assert_eq!(v.mission_state(), MissionState::Complete);
+}
+
+#[test]
+fn disarm_in_air_is_refused_and_motors_stay_on() {
+    let mut v = Vehicle::new(ParamTable::new(), ORIGIN);
+    let mut sim = Sim {
+        p: Params::nominal(),
+        x: State12::zeros(),
+        t_s: 0.0,
+    };
+    let mut notes = vec![];
+    run_until(&mut v, &mut sim, 0.2, &mut notes, |_, _| false);
+    v.request(Request::Arm).unwrap();
+    v.request(Request::Takeoff {
+        rel_alt_m: Some(3.0),
+    })
+    .unwrap();
+    assert!(run_until(&mut v, &mut sim, 30.0, &mut notes, |v, _| v
+        .state()
+        == State::Hold));
+    assert!(v.request(Request::Disarm { force: false }).is_err());
+    assert!(v.armed());
+    v.request(Request::SetMode(NavMode::Land)).unwrap();
+    assert!(
+        run_until(&mut v, &mut sim, 60.0, &mut notes, |v, _| !v.armed()),
+        "land then auto-disarm"
+    );
+}
