@@ -1,4 +1,7 @@
-fn main() {
-    eprintln!("autopilot: not wired yet");
-    std::process::exit(2);
+//! `autopilot`: see [`autopilot::Args`] (`--help`).
+
+use clap::Parser;
+
+fn main() -> std::process::ExitCode {
+    autopilot::main_with_args(autopilot::Args::parse())
 }

@@ -1,1 +1,21 @@
+// Legacy messages (SET_MODE, MISSION_ITEM, REQUEST_DATA_STREAM, PING...) are deprecated in the
+// XML but still sent by QGC, MAVProxy and pymavlink, so we handle them on purpose.
+#![allow(deprecated)]
+
 //! The tokio shell: UDP links to the plant and ground stations, telemetry streams.
+//!
+//! - [`wire`]: datagrams <-> frames (v1 and v2 in, v2 out).
+//! - [`plant_link`]: ODOMETRY / HIL_STATE_QUATERNION in, HIL_ACTUATOR_CONTROLS out.
+//! - [`gcs_link`]: one bound socket per ground-station peer.
+//! - [`command`], [`mission_protocol`], [`param_protocol`]: the microservices (pure).
+//! - [`telemetry`]: one file per stream and the per-link rate table.
+//! - [`shell`]: the one task that owns the sockets and the vehicle.
+
+pub mod command;
+pub mod gcs_link;
+pub mod mission_protocol;
+pub mod param_protocol;
+pub mod plant_link;
+pub mod shell;
+pub mod telemetry;
+pub mod wire;

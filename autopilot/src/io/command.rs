@@ -1,0 +1,337 @@
+//! Commands (COMMAND_LONG, COMMAND_INT, and SET_MODE answered like a command): one handler per
+//! command, each answered at once with exactly one COMMAND_ACK (never later, so a late ACK can
+//! never be taken by MAVSDK for a resend of the same command id). Handlers are idempotent: a
+//! resend of a command that already took effect is accepted again without doing it twice
+//! (arming an armed vehicle, a takeoff already climbing, the mode we are in).
+
+use crate::core::commander::NavMode;
+use crate::core::vehicle::{Request, Vehicle};
+use crate::io::telemetry::RateTable;
+use mavlink::dialects::common::*;
+
+/// A command as received, normalised over COMMAND_LONG / COMMAND_INT.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Cmd {
+    /// The command.
+    pub command: MavCmd,
+    /// param1..4.
+    pub p: [f32; 4],
+    /// COMMAND_LONG param5..7 as floats, or COMMAND_INT x, y (1e-7 deg) and z.
+    pub pos: Pos,
+}
+
+/// The position part of a command.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Pos {
+    /// COMMAND_LONG param5..7.
+    Long([f32; 3]),
+    /// COMMAND_INT frame, x, y, z.
+    Int(MavFrame, i32, i32, f32),
+}
+
+impl Cmd {
+    /// From COMMAND_LONG.
+    pub fn from_long(m: &COMMAND_LONG_DATA) -> Self {
+        Self {
+            command: m.command,
+            p: [m.param1, m.param2, m.param3, m.param4],
+            pos: Pos::Long([m.param5, m.param6, m.param7]),
+        }
+    }
+    /// From COMMAND_INT.
+    pub fn from_int(m: &COMMAND_INT_DATA) -> Self {
+        Self {
+            command: m.command,
+            p: [m.param1, m.param2, m.param3, m.param4],
+            pos: Pos::Int(m.frame, m.x, m.y, m.z),
+        }
+    }
+    fn p5_7(&self) -> [f32; 3] {
+        match self.pos {
+            Pos::Long(p) => p,
+            Pos::Int(_, x, y, z) => [x as f32, y as f32, z],
+        }
+    }
+}
+
+/// Something to send after the ACK.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Follow {
+    /// A stream's message, once, now.
+    Stream(u32),
+    /// AUTOPILOT_VERSION.
+    AutopilotVersion,
+    /// MESSAGE_INTERVAL for a message id.
+    MessageInterval(u32),
+    /// MISSION_CURRENT now.
+    MissionCurrent,
+}
+
+/// The answer.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Reply {
+    /// COMMAND_ACK result.
+    pub result: MavResult,
+    /// Messages to send after the ACK.
+    pub follow: Vec<Follow>,
+    /// STATUSTEXT (severity, text).
+    pub text: Option<(u8, String)>,
+}
+
+fn ok() -> Reply {
+    Reply {
+        result: MavResult::MAV_RESULT_ACCEPTED,
+        follow: vec![],
+        text: None,
+    }
+}
+
+fn refuse(result: MavResult, why: impl Into<String>) -> Reply {
+    Reply {
+        result,
+        follow: vec![],
+        text: Some((4, why.into())),
+    }
+}
+
+fn from_request(v: &mut Vehicle, r: Request) -> Reply {
+    match v.request(r) {
+        Ok(()) => ok(),
+        Err(e) => refuse(MavResult::MAV_RESULT_DENIED, e.to_string()),
+    }
+}
+
+fn finite(v: f32) -> Option<f64> {
+    v.is_finite().then_some(v as f64)
+}
+
+/// Handle a command. `now_s` is wall clock (for the rate table).
+pub fn handle(v: &mut Vehicle, rates: &mut RateTable, now_s: f64, c: &Cmd) -> Reply {
+    use MavCmd::*;
+    match c.command {
+        MAV_CMD_COMPONENT_ARM_DISARM => arm_disarm(v, c),
+        MAV_CMD_NAV_TAKEOFF => takeoff(v, c),
+        MAV_CMD_NAV_LAND => from_request(v, Request::SetMode(NavMode::Land)),
+        MAV_CMD_NAV_RETURN_TO_LAUNCH => from_request(v, Request::SetMode(NavMode::Rtl)),
+        MAV_CMD_NAV_LOITER_UNLIM => from_request(v, Request::SetMode(NavMode::Hold)),
+        MAV_CMD_DO_SET_MODE => do_set_mode(v, c),
+        MAV_CMD_MISSION_START => mission_start(v, c),
+        MAV_CMD_DO_CHANGE_SPEED => change_speed(v, c),
+        MAV_CMD_DO_REPOSITION => reposition(v, c),
+        MAV_CMD_REQUEST_MESSAGE => request_message(v, c),
+        MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES => Reply {
+            follow: vec![Follow::AutopilotVersion],
+            ..ok()
+        },
+        MAV_CMD_SET_MESSAGE_INTERVAL => set_message_interval(rates, now_s, c),
+        MAV_CMD_GET_MESSAGE_INTERVAL => match finite(c.p[0]) {
+            Some(id) if (0.0..65536.0).contains(&id) => Reply {
+                follow: vec![Follow::MessageInterval(id as u32)],
+                ..ok()
+            },
+            _ => refuse(
+                MavResult::MAV_RESULT_DENIED,
+                "GET_MESSAGE_INTERVAL: bad message id",
+            ),
+        },
+        other => refuse(
+            MavResult::MAV_RESULT_UNSUPPORTED,
+            format!("command {} ({other:?}) not supported", other as u16),
+        ),
+    }
+}
+
+fn arm_disarm(v: &mut Vehicle, c: &Cmd) -> Reply {
+    let force = c.p[1] == 21196.0;
+    match c.p[0] {
+        1.0 => from_request(v, Request::Arm),
+        0.0 => from_request(v, Request::Disarm { force }),
+        x => refuse(
+            MavResult::MAV_RESULT_DENIED,
+            format!("ARM_DISARM: param1 {x} is neither 0 nor 1"),
+        ),
+    }
+}
+
+/// NAV_TAKEOFF. param7 is an AMSL altitude (PX4); a value below home + 0.5 m that is a plausible
+/// height is taken as relative (what generic clients send). NaN: `MIS_TAKEOFF_ALT`.
+fn takeoff(v: &mut Vehicle, c: &Cmd) -> Reply {
+    let alt = finite(c.p5_7()[2]);
+    let home_amsl = v.home().map(|h| h.geo.alt_amsl_m);
+    let max_alt = v.params.get("MIS_ALT_MAX");
+    let rel = match (alt, home_amsl) {
+        (None, _) => None,
+        (Some(a), Some(h)) if a > h + 0.5 && a - h <= max_alt => Some(a - h),
+        (Some(a), _) if (0.5..=max_alt).contains(&a) => Some(a),
+        (Some(a), _) => {
+            return refuse(
+                MavResult::MAV_RESULT_DENIED,
+                format!("takeoff altitude {a} m out of range"),
+            )
+        }
+    };
+    from_request(v, Request::Takeoff { rel_alt_m: rel })
+}
+
+/// DO_SET_MODE with PX4 custom modes: p1 base mode (CUSTOM_MODE_ENABLED), p2 main, p3 sub.
+fn do_set_mode(v: &mut Vehicle, c: &Cmd) -> Reply {
+    let base = c.p[0];
+    if !base.is_finite() || (base as u32) & 1 == 0 {
+        return refuse(
+            MavResult::MAV_RESULT_DENIED,
+            "DO_SET_MODE: only PX4 custom modes (base mode bit 1) are supported",
+        );
+    }
+    let (main, sub) = (c.p[1], c.p[2]);
+    if !main.is_finite() || !(0.0..256.0).contains(&main) {
+        return refuse(MavResult::MAV_RESULT_DENIED, "DO_SET_MODE: bad main mode");
+    }
+    let sub = if sub.is_finite() && (0.0..256.0).contains(&sub) {
+        sub as u8
+    } else {
+        0
+    };
+    set_px4_mode(v, main as u8, sub)
+}
+
+/// A PX4 (main, sub) mode request, shared by DO_SET_MODE and SET_MODE.
+pub fn set_px4_mode(v: &mut Vehicle, main: u8, sub: u8) -> Reply {
+    match NavMode::from_px4(main, sub) {
+        Some(NavMode::Mission) => from_request(v, Request::MissionStart { first: None }),
+        Some(m) => from_request(v, Request::SetMode(m)),
+        None => refuse(
+            MavResult::MAV_RESULT_DENIED,
+            format!("mode {main}/{sub} not supported (hold, mission, RTL, land, takeoff)"),
+        ),
+    }
+}
+
+fn mission_start(v: &mut Vehicle, c: &Cmd) -> Reply {
+    let first = finite(c.p[0])
+        .filter(|f| *f >= 0.0 && *f < 65535.0)
+        .map(|f| f as u16);
+    let mut r = from_request(v, Request::MissionStart { first });
+    r.follow.push(Follow::MissionCurrent);
+    r
+}
+
+fn change_speed(v: &mut Vehicle, c: &Cmd) -> Reply {
+    match finite(c.p[1]) {
+        Some(s) if s < 0.0 => from_request(v, Request::ChangeSpeed { speed_m_s: None }),
+        Some(s) if s > 0.0 && s <= 20.0 => {
+            from_request(v, Request::ChangeSpeed { speed_m_s: Some(s) })
+        }
+        _ => refuse(
+            MavResult::MAV_RESULT_DENIED,
+            format!("DO_CHANGE_SPEED: speed {} outside (0, 20] m/s", c.p[1]),
+        ),
+    }
+}
+
+/// DO_REPOSITION: COMMAND_INT in frames 0/5 (AMSL) or 3/6 (relative to home), or COMMAND_LONG
+/// with lat/lon in degrees (AMSL). p4 yaw in rad (NaN: keep).
+fn reposition(v: &mut Vehicle, c: &Cmd) -> Reply {
+    let home_alt = v
+        .home()
+        .map(|h| h.geo.alt_amsl_m)
+        .unwrap_or(v.origin().0.alt_amsl_m);
+    let (lat, lon, alt) = match c.pos {
+        Pos::Int(frame, x, y, z) => {
+            let rel = match frame {
+                MavFrame::MAV_FRAME_GLOBAL | MavFrame::MAV_FRAME_GLOBAL_INT => false,
+                MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT
+                | MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT_INT => true,
+                f => {
+                    return refuse(
+                        MavResult::MAV_RESULT_COMMAND_UNSUPPORTED_MAV_FRAME,
+                        format!("DO_REPOSITION: frame {f:?} not supported"),
+                    )
+                }
+            };
+            let ll = |i: i32| if i == 0 { None } else { Some(i as f64 * 1e-7) };
+            (
+                ll(x),
+                ll(y),
+                finite(z).map(|a| if rel { a + home_alt } else { a }),
+            )
+        }
+        Pos::Long([lat, lon, alt]) => (finite(lat), finite(lon), finite(alt)),
+    };
+    if lat.map(|l| !(-90.0..=90.0).contains(&l)).unwrap_or(false)
+        || lon.map(|l| !(-180.0..=180.0).contains(&l)).unwrap_or(false)
+    {
+        return refuse(
+            MavResult::MAV_RESULT_DENIED,
+            "DO_REPOSITION: latitude/longitude out of range",
+        );
+    }
+    let heading = finite(c.p[3]).map(|y| y.rem_euclid(std::f64::consts::TAU));
+    from_request(
+        v,
+        Request::Reposition {
+            lat_deg: lat,
+            lon_deg: lon,
+            alt_amsl_m: alt,
+            heading_rad: heading,
+        },
+    )
+}
+
+fn request_message(v: &Vehicle, c: &Cmd) -> Reply {
+    let Some(id) = finite(c.p[0])
+        .filter(|i| (0.0..65536.0).contains(i))
+        .map(|i| i as u32)
+    else {
+        return refuse(
+            MavResult::MAV_RESULT_DENIED,
+            "REQUEST_MESSAGE: bad message id",
+        );
+    };
+    match id {
+        148 => Reply {
+            follow: vec![Follow::AutopilotVersion],
+            ..ok()
+        },
+        242 if v.home().is_none() => Reply {
+            result: MavResult::MAV_RESULT_TEMPORARILY_REJECTED,
+            follow: vec![],
+            text: None,
+        },
+        42 => Reply {
+            follow: vec![Follow::MissionCurrent],
+            ..ok()
+        },
+        id if crate::io::telemetry::stream(id).is_some() => Reply {
+            follow: vec![Follow::Stream(id)],
+            ..ok()
+        },
+        id => Reply {
+            result: MavResult::MAV_RESULT_UNSUPPORTED,
+            follow: vec![],
+            text: Some((6, format!("REQUEST_MESSAGE {id} not supported"))),
+        },
+    }
+}
+
+fn set_message_interval(rates: &mut RateTable, now_s: f64, c: &Cmd) -> Reply {
+    let (Some(id), Some(us)) = (finite(c.p[0]), finite(c.p[1])) else {
+        return refuse(
+            MavResult::MAV_RESULT_DENIED,
+            "SET_MESSAGE_INTERVAL: bad parameters",
+        );
+    };
+    if !(0.0..65536.0).contains(&id) {
+        return refuse(
+            MavResult::MAV_RESULT_DENIED,
+            "SET_MESSAGE_INTERVAL: bad message id",
+        );
+    }
+    match rates.set_interval_us(id as u32, us, now_s) {
+        Ok(()) => ok(),
+        Err(_) => Reply {
+            result: MavResult::MAV_RESULT_UNSUPPORTED,
+            follow: vec![],
+            text: Some((6, format!("message {id} is not streamed"))),
+        },
+    }
+}

@@ -1,0 +1,527 @@
+//! The mission microservice (MISSION_INT variants) as a pure state machine: `(now, peer,
+//! message) -> replies`, plus `on_tick(now)` for the 0.5 s re-requests. Time is wall-clock
+//! seconds passed in (MAVSDK's timeouts are wall clock).
+//!
+//! Uploads are validated item by item as they arrive and again as a whole before anything is
+//! stored; a refusal leaves the stored mission unchanged and says why (MISSION_ACK + STATUSTEXT).
+//! Fence and rally: downloads are empty, clears are accepted, uploads are refused (unsupported).
+
+use crate::core::mission::item::ItemError;
+use crate::core::mission::RawItem;
+use crate::core::vehicle::Vehicle;
+use mavlink::dialects::common::*;
+use num_traits::FromPrimitive;
+
+/// Re-request interval, s.
+pub const RETRY_S: f64 = 0.5;
+/// Re-requests before giving up.
+pub const MAX_RETRIES: u32 = 5;
+/// Most items we accept.
+pub const MAX_ITEMS: u16 = 1000;
+/// A download with no traffic for this long is forgotten, s.
+pub const DOWNLOAD_IDLE_S: f64 = 5.0;
+
+/// Who we talk to: link index and the sender's ids.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Peer {
+    /// Index of the link the request came on.
+    pub link: usize,
+    /// Sender system id.
+    pub sysid: u8,
+    /// Sender component id.
+    pub compid: u8,
+}
+
+/// What the shell must do. (Messages are large; these are short-lived, so no boxing.)
+#[derive(Clone, Debug, PartialEq)]
+#[allow(clippy::large_enum_variant)]
+pub enum Out {
+    /// Send to a peer.
+    Send(Peer, MavMessage),
+    /// STATUSTEXT to everyone.
+    Text(u8, String),
+}
+
+#[derive(Clone, Debug, PartialEq)]
+enum Xfer {
+    Idle,
+    Upload {
+        peer: Peer,
+        count: u16,
+        items: Vec<RawItem>,
+        last_tx_s: f64,
+        retries: u32,
+    },
+    Download {
+        peer: Peer,
+        mission_type: MavMissionType,
+        last_rx_s: f64,
+    },
+}
+
+/// The protocol state.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MissionProtocol {
+    xfer: Xfer,
+    /// The last finished upload (peer, count, result) to re-ACK a resent last item.
+    last_upload: Option<(Peer, u16, MavMissionResult)>,
+}
+
+impl Default for MissionProtocol {
+    fn default() -> Self {
+        Self {
+            xfer: Xfer::Idle,
+            last_upload: None,
+        }
+    }
+}
+
+fn result_of(e: &ItemError) -> MavMissionResult {
+    use MavMissionResult::*;
+    match e {
+        ItemError::UnsupportedCommand { .. } => MAV_MISSION_UNSUPPORTED,
+        ItemError::UnsupportedFrame { .. } => MAV_MISSION_UNSUPPORTED_FRAME,
+        ItemError::InvalidSequence { .. } => MAV_MISSION_INVALID_SEQUENCE,
+        ItemError::InvalidParam { index, .. } => {
+            MavMissionResult::from_u8(5 + *index).unwrap_or(MAV_MISSION_INVALID)
+        }
+    }
+}
+
+fn ack(peer: Peer, t: MavMissionResult, mission_type: MavMissionType) -> Out {
+    Out::Send(
+        peer,
+        MavMessage::MISSION_ACK(MISSION_ACK_DATA {
+            target_system: peer.sysid,
+            target_component: peer.compid,
+            mavtype: t,
+            mission_type,
+            opaque_id: 0,
+        }),
+    )
+}
+
+fn request(peer: Peer, seq: u16) -> Out {
+    Out::Send(
+        peer,
+        MavMessage::MISSION_REQUEST_INT(MISSION_REQUEST_INT_DATA {
+            seq,
+            target_system: peer.sysid,
+            target_component: peer.compid,
+            mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+        }),
+    )
+}
+
+/// A MISSION_ITEM_INT as stored.
+pub fn raw_from_int(m: &MISSION_ITEM_INT_DATA) -> RawItem {
+    RawItem {
+        seq: m.seq,
+        frame: m.frame as u8,
+        command: m.command as u16,
+        current: m.current,
+        autocontinue: m.autocontinue,
+        params: [m.param1, m.param2, m.param3, m.param4],
+        x: m.x,
+        y: m.y,
+        z: m.z,
+    }
+}
+
+/// A legacy float MISSION_ITEM converted (lat/lon deg -> 1e-7 deg for global frames).
+pub fn raw_from_float(m: &MISSION_ITEM_DATA) -> RawItem {
+    let global = matches!(m.frame as u8, 0 | 3 | 5 | 6 | 10 | 11);
+    let conv = |v: f32| {
+        if global {
+            (v as f64 * 1e7)
+                .round()
+                .clamp(i32::MIN as f64, i32::MAX as f64) as i32
+        } else {
+            v as i32
+        }
+    };
+    RawItem {
+        seq: m.seq,
+        frame: m.frame as u8,
+        command: m.command as u16,
+        current: m.current,
+        autocontinue: m.autocontinue,
+        params: [m.param1, m.param2, m.param3, m.param4],
+        x: conv(m.x),
+        y: conv(m.y),
+        z: m.z,
+    }
+}
+
+/// A stored item as MISSION_ITEM_INT (fields exactly as uploaded).
+pub fn item_int(peer: Peer, r: &RawItem) -> MavMessage {
+    MavMessage::MISSION_ITEM_INT(MISSION_ITEM_INT_DATA {
+        param1: r.params[0],
+        param2: r.params[1],
+        param3: r.params[2],
+        param4: r.params[3],
+        x: r.x,
+        y: r.y,
+        z: r.z,
+        seq: r.seq,
+        command: MavCmd::from_u16(r.command).unwrap_or_default(),
+        target_system: peer.sysid,
+        target_component: peer.compid,
+        frame: MavFrame::from_u8(r.frame).unwrap_or_default(),
+        current: r.current,
+        autocontinue: r.autocontinue,
+        mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+    })
+}
+
+impl MissionProtocol {
+    /// True while an upload or download is in progress.
+    pub fn busy(&self) -> bool {
+        self.xfer != Xfer::Idle
+    }
+
+    /// Handle one mission message. Returns None if it isn't a mission message.
+    pub fn on_message(
+        &mut self,
+        now_s: f64,
+        peer: Peer,
+        msg: &MavMessage,
+        v: &mut Vehicle,
+    ) -> Option<Vec<Out>> {
+        use MavMissionType::*;
+        let mut out = vec![];
+        match msg {
+            MavMessage::MISSION_COUNT(m) => {
+                if m.mission_type != MAV_MISSION_TYPE_MISSION {
+                    if m.count == 0 {
+                        out.push(ack(
+                            peer,
+                            MavMissionResult::MAV_MISSION_ACCEPTED,
+                            m.mission_type,
+                        ));
+                    } else {
+                        out.push(Out::Text(
+                            4,
+                            format!("mission type {:?} upload not supported", m.mission_type),
+                        ));
+                        out.push(ack(
+                            peer,
+                            MavMissionResult::MAV_MISSION_UNSUPPORTED,
+                            m.mission_type,
+                        ));
+                    }
+                    return Some(out);
+                }
+                if let Xfer::Upload {
+                    peer: p,
+                    count,
+                    items,
+                    ..
+                } = &self.xfer
+                {
+                    if *p == peer && *count == m.count && items.is_empty() {
+                        // Resent COUNT: our first request was lost.
+                        out.push(request(peer, 0));
+                        return Some(out);
+                    }
+                }
+                if m.count == 0 {
+                    match v.store_mission(vec![]) {
+                        Ok(()) => out.push(ack(
+                            peer,
+                            MavMissionResult::MAV_MISSION_ACCEPTED,
+                            MAV_MISSION_TYPE_MISSION,
+                        )),
+                        Err(e) => out.push(ack(peer, result_of(&e), MAV_MISSION_TYPE_MISSION)),
+                    }
+                    self.xfer = Xfer::Idle;
+                    return Some(out);
+                }
+                if m.count > MAX_ITEMS {
+                    out.push(Out::Text(
+                        3,
+                        format!("mission refused: {} items, at most {MAX_ITEMS}", m.count),
+                    ));
+                    out.push(ack(
+                        peer,
+                        MavMissionResult::MAV_MISSION_NO_SPACE,
+                        MAV_MISSION_TYPE_MISSION,
+                    ));
+                    return Some(out);
+                }
+                self.xfer = Xfer::Upload {
+                    peer,
+                    count: m.count,
+                    items: Vec::with_capacity(m.count as usize),
+                    last_tx_s: now_s,
+                    retries: 0,
+                };
+                self.last_upload = None;
+                out.push(request(peer, 0));
+            }
+            MavMessage::MISSION_ITEM_INT(m) => {
+                self.on_item(now_s, peer, raw_from_int(m), m.mission_type, v, &mut out)
+            }
+            MavMessage::MISSION_ITEM(m) => {
+                self.on_item(now_s, peer, raw_from_float(m), m.mission_type, v, &mut out)
+            }
+            MavMessage::MISSION_REQUEST_LIST(m) => {
+                let n = if m.mission_type == MAV_MISSION_TYPE_MISSION {
+                    v.mission().len() as u16
+                } else {
+                    0
+                };
+                out.push(Out::Send(
+                    peer,
+                    MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
+                        count: n,
+                        target_system: peer.sysid,
+                        target_component: peer.compid,
+                        mission_type: m.mission_type,
+                        opaque_id: v.mission().id(),
+                    }),
+                ));
+                if n > 0 && !matches!(self.xfer, Xfer::Upload { .. }) {
+                    self.xfer = Xfer::Download {
+                        peer,
+                        mission_type: m.mission_type,
+                        last_rx_s: now_s,
+                    };
+                }
+            }
+            MavMessage::MISSION_REQUEST_INT(m) => {
+                self.on_request(now_s, peer, m.seq, m.mission_type, false, v, &mut out)
+            }
+            MavMessage::MISSION_REQUEST(m) => {
+                self.on_request(now_s, peer, m.seq, m.mission_type, true, v, &mut out)
+            }
+            MavMessage::MISSION_ACK(m) => match &self.xfer {
+                Xfer::Download { peer: p, .. } if *p == peer => self.xfer = Xfer::Idle,
+                Xfer::Upload { peer: p, .. } if *p == peer => {
+                    out.push(Out::Text(
+                        4,
+                        format!(
+                            "mission upload cancelled by the ground station ({:?})",
+                            m.mavtype
+                        ),
+                    ));
+                    self.xfer = Xfer::Idle;
+                }
+                _ => {}
+            },
+            MavMessage::MISSION_CLEAR_ALL(m) => {
+                let r = if matches!(
+                    m.mission_type,
+                    MAV_MISSION_TYPE_MISSION | MAV_MISSION_TYPE_ALL
+                ) {
+                    match v.clear_mission() {
+                        Ok(()) => MavMissionResult::MAV_MISSION_ACCEPTED,
+                        Err(_) => {
+                            out.push(Out::Text(4, "mission clear refused: flying it".into()));
+                            MavMissionResult::MAV_MISSION_DENIED
+                        }
+                    }
+                } else {
+                    MavMissionResult::MAV_MISSION_ACCEPTED
+                };
+                out.push(ack(peer, r, m.mission_type));
+            }
+            MavMessage::MISSION_SET_CURRENT(m) => {
+                if !v.set_current(m.seq) {
+                    out.push(Out::Text(
+                        4,
+                        format!(
+                            "set current {} refused: mission has {} items",
+                            m.seq,
+                            v.mission().len()
+                        ),
+                    ));
+                }
+                // The shell sends MISSION_CURRENT on the vehicle's CurrentChanged note (or now).
+            }
+            _ => return None,
+        }
+        Some(out)
+    }
+
+    fn on_item(
+        &mut self,
+        now_s: f64,
+        peer: Peer,
+        raw: RawItem,
+        mt: MavMissionType,
+        v: &mut Vehicle,
+        out: &mut Vec<Out>,
+    ) {
+        let Xfer::Upload {
+            peer: p,
+            count,
+            items,
+            last_tx_s,
+            retries,
+        } = &mut self.xfer
+        else {
+            // A resent last item after our final ACK was lost: ACK again.
+            if let Some((lp, n, r)) = self.last_upload {
+                if lp == peer && raw.seq + 1 == n {
+                    out.push(ack(peer, r, mt));
+                }
+            }
+            return;
+        };
+        if *p != peer {
+            out.push(Out::Text(
+                4,
+                "mission upload in progress with another ground station".into(),
+            ));
+            out.push(ack(peer, MavMissionResult::MAV_MISSION_DENIED, mt));
+            return;
+        }
+        let expected = items.len() as u16;
+        if raw.seq != expected {
+            // Duplicate or out of order: ask again for the one we need.
+            out.push(request(peer, expected));
+            *last_tx_s = now_s;
+            return;
+        }
+        if let Err(e) = v.check_item(&raw) {
+            let r = result_of(&e);
+            out.push(Out::Text(3, format!("mission refused: {e}")));
+            out.push(ack(peer, r, mt));
+            self.last_upload = Some((peer, *count, r));
+            self.xfer = Xfer::Idle;
+            return;
+        }
+        items.push(raw);
+        *retries = 0;
+        *last_tx_s = now_s;
+        if items.len() < *count as usize {
+            out.push(request(peer, items.len() as u16));
+            return;
+        }
+        let n = *count;
+        let items = std::mem::take(items);
+        let r = match v.store_mission(items) {
+            Ok(()) => {
+                out.push(Out::Text(6, format!("mission accepted: {n} items")));
+                MavMissionResult::MAV_MISSION_ACCEPTED
+            }
+            Err(e) => {
+                out.push(Out::Text(3, format!("mission refused: {e}")));
+                result_of(&e)
+            }
+        };
+        out.push(ack(peer, r, mt));
+        self.last_upload = Some((peer, n, r));
+        self.xfer = Xfer::Idle;
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn on_request(
+        &mut self,
+        now_s: f64,
+        peer: Peer,
+        seq: u16,
+        mt: MavMissionType,
+        legacy: bool,
+        v: &Vehicle,
+        out: &mut Vec<Out>,
+    ) {
+        if let Xfer::Download { last_rx_s, .. } = &mut self.xfer {
+            *last_rx_s = now_s;
+        }
+        let items = if mt == MavMissionType::MAV_MISSION_TYPE_MISSION {
+            v.mission().raw()
+        } else {
+            &[]
+        };
+        let Some(r) = items.get(seq as usize) else {
+            out.push(ack(
+                peer,
+                MavMissionResult::MAV_MISSION_INVALID_SEQUENCE,
+                mt,
+            ));
+            return;
+        };
+        if legacy {
+            let global = matches!(r.frame, 0 | 3 | 5 | 6);
+            let f = |i: i32| {
+                if global {
+                    (i as f64 * 1e-7) as f32
+                } else {
+                    i as f32
+                }
+            };
+            let MavMessage::MISSION_ITEM_INT(m) = item_int(peer, r) else {
+                return;
+            };
+            out.push(Out::Send(
+                peer,
+                MavMessage::MISSION_ITEM(MISSION_ITEM_DATA {
+                    param1: m.param1,
+                    param2: m.param2,
+                    param3: m.param3,
+                    param4: m.param4,
+                    x: f(m.x),
+                    y: f(m.y),
+                    z: m.z,
+                    seq: m.seq,
+                    command: m.command,
+                    target_system: m.target_system,
+                    target_component: m.target_component,
+                    frame: m.frame,
+                    current: m.current,
+                    autocontinue: m.autocontinue,
+                    mission_type: m.mission_type,
+                }),
+            ));
+        } else {
+            out.push(Out::Send(peer, item_int(peer, r)));
+        }
+    }
+
+    /// Timeouts and re-requests.
+    pub fn on_tick(&mut self, now_s: f64) -> Vec<Out> {
+        let mut out = vec![];
+        match &mut self.xfer {
+            Xfer::Idle => {}
+            Xfer::Upload {
+                peer,
+                items,
+                last_tx_s,
+                retries,
+                ..
+            } => {
+                if now_s - *last_tx_s >= RETRY_S {
+                    if *retries >= MAX_RETRIES {
+                        out.push(Out::Text(
+                            4,
+                            "mission upload timed out; stored mission unchanged".into(),
+                        ));
+                        out.push(ack(
+                            *peer,
+                            MavMissionResult::MAV_MISSION_OPERATION_CANCELLED,
+                            MavMissionType::MAV_MISSION_TYPE_MISSION,
+                        ));
+                        self.xfer = Xfer::Idle;
+                    } else {
+                        *retries += 1;
+                        *last_tx_s = now_s;
+                        out.push(request(*peer, items.len() as u16));
+                    }
+                }
+            }
+            Xfer::Download {
+                last_rx_s,
+                mission_type,
+                ..
+            } => {
+                let _ = mission_type;
+                if now_s - *last_rx_s > DOWNLOAD_IDLE_S {
+                    self.xfer = Xfer::Idle;
+                }
+            }
+        }
+        out
+    }
+}

@@ -1,0 +1,607 @@
+//! The shell: owns the sockets, the wall clock and the one [`Vehicle`]; one task, one `select!`
+//! loop, so the core needs no locks. Vehicle time comes from the plant's `time_usec`; heartbeats,
+//! telemetry rates and protocol timeouts run on the wall clock, as the clients' timeouts do.
+
+use super::command::{self, Cmd, Follow};
+use super::gcs_link::GcsLink;
+use super::mission_protocol::{self, MissionProtocol, Peer};
+use super::param_protocol;
+use super::plant_link;
+use super::telemetry::{self, controller, heartbeat, Battery, Snapshot, STREAMS};
+use super::wire::{self, char_array, Encoder, Identity, Inbound, Unparsed};
+use crate::core::geo::GeoPoint;
+use crate::core::vehicle::{Note, Vehicle};
+use crate::params::ParamTable;
+use mavlink::dialects::common::*;
+use mavlink::Message;
+use std::future::Future;
+use std::net::SocketAddr;
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+use tokio::net::UdpSocket;
+
+/// Everything `run` needs, resolved from the command line.
+#[derive(Clone, Debug)]
+pub struct Config {
+    /// Our system id.
+    pub sysid: u8,
+    /// Plant address.
+    pub plant: SocketAddr,
+    /// Local address for the plant socket.
+    pub plant_bind: SocketAddr,
+    /// MAVSDK link (local, remote).
+    pub mavsdk: (SocketAddr, SocketAddr),
+    /// GCS link (local, remote).
+    pub gcs: (SocketAddr, SocketAddr),
+    /// Parameter file.
+    pub params_file: Option<PathBuf>,
+    /// Overrides applied after loading (not persisted unless changed later).
+    pub overrides: Vec<(String, f64)>,
+    /// Local origin until the plant tells us its own.
+    pub origin: GeoPoint,
+}
+
+/// Errors that stop the autopilot.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    /// Binding a socket failed.
+    #[error("binding {what} on {addr}: {source}")]
+    Bind {
+        /// Which link.
+        what: &'static str,
+        /// Address.
+        addr: SocketAddr,
+        /// Cause.
+        source: std::io::Error,
+    },
+    /// A parameter override was refused.
+    #[error("--param {0}")]
+    Param(String),
+}
+
+struct Shell {
+    id: Identity,
+    v: Vehicle,
+    links: Vec<GcsLink>,
+    plant: UdpSocket,
+    plant_addr: SocketAddr,
+    plant_enc: Encoder,
+    mission: MissionProtocol,
+    params_file: Option<PathBuf>,
+    t0: Instant,
+    last_plant_s: Option<f64>,
+    last_answered_usec: Option<u64>,
+    odometry_seen: bool,
+    origin_from_plant: bool,
+    battery: Battery,
+    last_state_usec: Option<u64>,
+    ground_truth: Option<HIL_STATE_QUATERNION_DATA>,
+    next_heartbeat_s: f64,
+    gcs_lost_reported: bool,
+}
+
+fn now_s(t0: Instant) -> f64 {
+    t0.elapsed().as_secs_f64()
+}
+
+/// Run until `shutdown` resolves.
+pub async fn run(cfg: Config, shutdown: impl Future<Output = ()>) -> Result<(), RunError> {
+    let id = Identity {
+        sysid: cfg.sysid,
+        compid: 1,
+    };
+    let mut params = ParamTable::new();
+    if let Some(f) = &cfg.params_file {
+        match params.load(f) {
+            Ok(warnings) => warnings.iter().for_each(|w| tracing::warn!("{w}")),
+            Err(e) => tracing::warn!("{e}; using defaults"),
+        }
+    }
+    for (n, val) in &cfg.overrides {
+        params
+            .set(n, *val, false)
+            .map_err(|e| RunError::Param(e.to_string()))?;
+    }
+    let plant = UdpSocket::bind(cfg.plant_bind)
+        .await
+        .map_err(|source| RunError::Bind {
+            what: "plant",
+            addr: cfg.plant_bind,
+            source,
+        })?;
+    let mut links = vec![];
+    for (name, (l, r)) in [("mavsdk", cfg.mavsdk), ("gcs", cfg.gcs)] {
+        links.push(
+            GcsLink::bind(name, l, r, id)
+                .await
+                .map_err(|source| RunError::Bind {
+                    what: name,
+                    addr: l,
+                    source,
+                })?,
+        );
+    }
+    let local = |s: &UdpSocket| s.local_addr().map(|a| a.to_string()).unwrap_or_default();
+    println!(
+        "autopilot listening plant={} mavsdk={}->{} gcs={}->{}",
+        local(&plant),
+        local(&links[0].sock),
+        links[0].remote,
+        local(&links[1].sock),
+        links[1].remote
+    );
+    use std::io::Write;
+    let _ = std::io::stdout().flush();
+    let cap = params.get("BAT_CAPACITY");
+    let mut sh = Shell {
+        id,
+        v: Vehicle::new(params, cfg.origin),
+        links,
+        plant,
+        plant_addr: cfg.plant,
+        plant_enc: Encoder::new(id),
+        mission: MissionProtocol::default(),
+        params_file: cfg.params_file,
+        t0: Instant::now(),
+        last_plant_s: None,
+        last_answered_usec: None,
+        odometry_seen: false,
+        origin_from_plant: false,
+        battery: Battery::new(cap),
+        last_state_usec: None,
+        ground_truth: None,
+        next_heartbeat_s: 0.0,
+        gcs_lost_reported: false,
+    };
+    let mut tick = tokio::time::interval(Duration::from_millis(10));
+    tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
+    let mut pbuf = vec![0u8; 2048];
+    let mut b0 = vec![0u8; 2048];
+    let mut b1 = vec![0u8; 2048];
+    tokio::pin!(shutdown);
+    loop {
+        tokio::select! {
+            _ = &mut shutdown => break,
+            r = sh.plant.recv_from(&mut pbuf) => if let Ok((n, from)) = r { sh.on_plant(&pbuf[..n], from) },
+            r = sh.links[0].sock.recv_from(&mut b0) => if let Ok((n, from)) = r { sh.on_gcs(0, &b0[..n], from) },
+            r = sh.links[1].sock.recv_from(&mut b1) => if let Ok((n, from)) = r { sh.on_gcs(1, &b1[..n], from) },
+            _ = tick.tick() => sh.on_tick(),
+        }
+    }
+    // Leave the plant with zero thrust.
+    if let Some(t) = sh.last_answered_usec {
+        let f = sh.plant_enc.encode(&plant_link::actuator_controls(
+            t,
+            &quad_model::Input4::zeros(),
+            false,
+        ));
+        let _ = sh.plant.try_send_to(&f, sh.plant_addr);
+    }
+    Ok(())
+}
+
+impl Shell {
+    fn snapshot(&self) -> Snapshot {
+        let v = &self.v;
+        Snapshot {
+            time_usec: (v.now_s() * 1e6) as u64,
+            armed: v.armed(),
+            mode: v.mode(),
+            critical: self.last_plant_s.is_some() && !v.prearm().plant_link_alive,
+            x: v.estimate().copied(),
+            origin: *v.origin(),
+            home: v.home().copied(),
+            landed: v.landed_state(),
+            mission_seq: v.mission_current(),
+            mission_total: v.mission().len() as u16,
+            mission_state: v.mission_state(),
+            mission_id: v.mission().id(),
+            armable: v.prearm().armable(),
+            battery: self.battery,
+            control: v.control_stats(),
+            rotor_sum: v.actuators().sum(),
+            ground_truth: self.ground_truth.clone(),
+        }
+    }
+
+    fn broadcast(&mut self, msg: &MavMessage) {
+        for l in &mut self.links {
+            l.send(msg);
+        }
+    }
+
+    fn text(&mut self, severity: u8, text: &str) {
+        tracing::info!(severity, "{text}");
+        let sev =
+            num_traits::FromPrimitive::from_u8(severity).unwrap_or(MavSeverity::MAV_SEVERITY_INFO);
+        // STATUSTEXT holds 50 bytes; longer texts go out in numbered chunks.
+        let bytes = text.as_bytes();
+        let chunks: Vec<&[u8]> = if bytes.is_empty() {
+            vec![&[][..]]
+        } else {
+            bytes.chunks(50).collect()
+        };
+        let multi = chunks.len() > 1;
+        let id = if multi {
+            (self.t0.elapsed().as_millis() as u16).max(1)
+        } else {
+            0
+        };
+        for (i, c) in chunks.iter().enumerate() {
+            let mut b = [0u8; 50];
+            b[..c.len()].copy_from_slice(c);
+            let m = MavMessage::STATUSTEXT(STATUSTEXT_DATA {
+                severity: sev,
+                text: mavlink::types::CharArray::new(b),
+                id,
+                chunk_seq: i as u8,
+            });
+            self.broadcast(&m);
+        }
+    }
+
+    fn flush_notes(&mut self) {
+        for n in self.v.take_notes() {
+            match n {
+                Note::Text { severity, text } => self.text(severity, &text),
+                Note::ItemReached(seq) => self.broadcast(&MavMessage::MISSION_ITEM_REACHED(
+                    MISSION_ITEM_REACHED_DATA { seq },
+                )),
+                Note::CurrentChanged => {
+                    let s = self.snapshot();
+                    if let Some(m) = telemetry::mission_current::encode(&s) {
+                        self.broadcast(&m);
+                    }
+                }
+            }
+        }
+    }
+
+    // ---- plant -----------------------------------------------------------------------------
+
+    fn on_plant(&mut self, buf: &[u8], from: SocketAddr) {
+        let now = now_s(self.t0);
+        for inb in wire::parse_datagram(buf) {
+            let Ok(msg) = inb.msg else { continue };
+            let state = match &msg {
+                MavMessage::ODOMETRY(m) => {
+                    self.odometry_seen = true;
+                    plant_link::from_odometry(m)
+                }
+                MavMessage::HIL_STATE_QUATERNION(m) => {
+                    self.ground_truth = Some(m.clone());
+                    if !self.origin_from_plant && !self.v.armed() {
+                        // Anchor our local frame at the plant's: its lat/lon minus its local position.
+                        if let Some(x) = self.v.estimate() {
+                            let g = plant_link::hil_geo(m);
+                            let here = crate::core::geo::LocalOrigin(g);
+                            let o = here.to_geo(&-nalgebra::Vector3::new(
+                                x[quad_model::ix::X],
+                                x[quad_model::ix::Y],
+                                x[quad_model::ix::Z],
+                            ));
+                            self.v.set_origin(o);
+                            self.origin_from_plant = true;
+                        }
+                    }
+                    if self.odometry_seen {
+                        None
+                    } else {
+                        plant_link::from_hil_state(m, &self.v.origin().0)
+                    }
+                }
+                _ => None,
+            };
+            let Some(s) = state else { continue };
+            if self.last_answered_usec == Some(s.time_usec) {
+                continue; // HIL_STATE_QUATERNION and ODOMETRY of the same instant: answer once
+            }
+            self.plant_addr = from;
+            if self.last_plant_s.is_none() || !self.v.prearm().plant_link_alive {
+                self.v.set_plant_alive(true);
+            }
+            self.last_plant_s = Some(now);
+            if let Some(prev) = self.last_state_usec {
+                let dt = s.time_usec.saturating_sub(prev) as f64 * 1e-6;
+                self.battery
+                    .step(dt, self.v.armed(), self.v.actuators().sum());
+            }
+            self.last_state_usec = Some(s.time_usec);
+            if self.v.on_state(s.time_usec as f64 * 1e-6, s.x) {
+                let t = Instant::now();
+                self.v.control_step();
+                self.v.set_solve_time_us(t.elapsed().as_secs_f64() * 1e6);
+            }
+            let u = self.v.actuators();
+            let f = self.plant_enc.encode(&plant_link::actuator_controls(
+                s.time_usec,
+                &u,
+                self.v.armed(),
+            ));
+            let _ = self.plant.try_send_to(&f, self.plant_addr);
+            self.last_answered_usec = Some(s.time_usec);
+            self.flush_notes();
+        }
+    }
+
+    // ---- ground stations -------------------------------------------------------------------
+
+    fn on_gcs(&mut self, link: usize, buf: &[u8], from: SocketAddr) {
+        let now = now_s(self.t0);
+        for inb in wire::parse_datagram(buf) {
+            self.on_inbound(link, inb, from, now);
+        }
+        self.flush_notes();
+    }
+
+    fn addressed_to_us(&self, m: &MavMessage) -> bool {
+        let sys_ok = m
+            .target_system_id()
+            .map(|t| t == 0 || t == self.id.sysid)
+            .unwrap_or(true);
+        let comp_ok = m
+            .target_component_id()
+            .map(|t| t == 0 || t == self.id.compid)
+            .unwrap_or(true);
+        sys_ok && comp_ok
+    }
+
+    fn ack(&mut self, link: usize, peer: Peer, command: MavCmd, result: MavResult) {
+        self.links[link].send(&MavMessage::COMMAND_ACK(COMMAND_ACK_DATA {
+            command,
+            result,
+            progress: 0,
+            result_param2: 0,
+            target_system: peer.sysid,
+            target_component: peer.compid,
+        }));
+    }
+
+    fn on_inbound(&mut self, link: usize, inb: Inbound, from: SocketAddr, now: f64) {
+        let peer = Peer {
+            link,
+            sysid: inb.sysid,
+            compid: inb.compid,
+        };
+        let msg = match inb.msg {
+            Ok(m) => m,
+            Err(Unparsed::Command {
+                command,
+                target_system,
+                target_component,
+            }) => {
+                if (target_system == 0 || target_system == self.id.sysid)
+                    && (target_component == 0 || target_component == 1)
+                {
+                    let f = self.links[link].enc.encode_raw_command_ack(
+                        command,
+                        MavResult::MAV_RESULT_UNSUPPORTED as u8,
+                        (peer.sysid, peer.compid),
+                    );
+                    self.links[link].send_raw(&f);
+                    self.text(
+                        4,
+                        &format!(
+                            "command {command} not supported (or a parameter has no valid value)"
+                        ),
+                    );
+                }
+                return;
+            }
+            Err(Unparsed::Other { .. }) => return,
+        };
+        if !self.addressed_to_us(&msg) {
+            return;
+        }
+        match &msg {
+            MavMessage::HEARTBEAT(h) => {
+                if h.mavtype == MavType::MAV_TYPE_GCS
+                    || h.autopilot == MavAutopilot::MAV_AUTOPILOT_INVALID
+                {
+                    self.links[link].heard_heartbeat(from, now);
+                    if self.gcs_lost_reported {
+                        self.gcs_lost_reported = false;
+                        self.text(6, "ground station link regained");
+                    }
+                }
+            }
+            MavMessage::COMMAND_LONG(m) => self.on_command(link, peer, &Cmd::from_long(m), now),
+            MavMessage::COMMAND_INT(m) => self.on_command(link, peer, &Cmd::from_int(m), now),
+            MavMessage::SET_MODE(m) => {
+                let r = if m.base_mode.bits() & 1 == 1 {
+                    command::set_px4_mode(
+                        &mut self.v,
+                        ((m.custom_mode >> 16) & 0xff) as u8,
+                        (m.custom_mode >> 24) as u8,
+                    )
+                } else {
+                    command::Reply {
+                        result: MavResult::MAV_RESULT_DENIED,
+                        follow: vec![],
+                        text: Some((4, "SET_MODE: only PX4 custom modes".into())),
+                    }
+                };
+                // SET_MODE is answered like a command with id 11 (as MAVSDK's ActionServer does).
+                let f = self.links[link].enc.encode_raw_command_ack(
+                    11,
+                    r.result as u8,
+                    (peer.sysid, peer.compid),
+                );
+                self.links[link].send_raw(&f);
+                if let Some((s, t)) = r.text {
+                    self.text(s, &t);
+                }
+            }
+            MavMessage::REQUEST_DATA_STREAM(m) => {
+                self.links[link].rates.set_group(
+                    m.req_stream_id as u8,
+                    m.req_message_rate,
+                    m.start_stop != 0,
+                    now,
+                );
+            }
+            MavMessage::PING(p) if p.target_system == 0 => {
+                self.links[link].send(&MavMessage::PING(PING_DATA {
+                    time_usec: p.time_usec,
+                    seq: p.seq,
+                    target_system: peer.sysid,
+                    target_component: peer.compid,
+                }));
+            }
+            _ => {
+                let armed = self.v.armed();
+                if let Some(outs) = param_protocol::on_message(&mut self.v.params, armed, &msg) {
+                    for o in outs {
+                        match o {
+                            param_protocol::Out::Reply(m) => self.links[link].send(&m),
+                            param_protocol::Out::Text(s, t) => self.text(s, &t),
+                            param_protocol::Out::Changed => self.save_params(),
+                        }
+                    }
+                    return;
+                }
+                if let Some(outs) = self.mission.on_message(now, peer, &msg, &mut self.v) {
+                    let set_current = matches!(msg, MavMessage::MISSION_SET_CURRENT(_));
+                    self.mission_out(outs);
+                    if set_current {
+                        let s = self.snapshot();
+                        if let Some(m) = telemetry::mission_current::encode(&s) {
+                            self.links[link].send(&m);
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    fn mission_out(&mut self, outs: Vec<mission_protocol::Out>) {
+        for o in outs {
+            match o {
+                mission_protocol::Out::Send(p, m) => self.links[p.link].send(&m),
+                mission_protocol::Out::Text(s, t) => self.text(s, &t),
+            }
+        }
+    }
+
+    fn save_params(&mut self) {
+        if let Some(f) = &self.params_file {
+            if let Err(e) = self.v.params.save(f) {
+                let t = e.to_string();
+                self.text(3, &t);
+            }
+        }
+    }
+
+    fn on_command(&mut self, link: usize, peer: Peer, c: &Cmd, now: f64) {
+        let r = command::handle(&mut self.v, &mut self.links[link].rates, now, c);
+        self.ack(link, peer, c.command, r.result);
+        if let Some((s, t)) = &r.text {
+            self.text(*s, t);
+        }
+        let snap = self.snapshot();
+        for f in r.follow {
+            match f {
+                Follow::AutopilotVersion => {
+                    let caps = MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_MISSION_INT
+                        | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_COMMAND_INT
+                        | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE
+                        | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_MAVLINK2;
+                    let mut custom = [0u8; 8];
+                    custom.copy_from_slice(b"mpcsitl\0");
+                    self.links[link].send(&MavMessage::AUTOPILOT_VERSION(AUTOPILOT_VERSION_DATA {
+                        capabilities: caps,
+                        uid: 0x4d50_4353_0000_0000 | self.id.sysid as u64,
+                        flight_sw_version: (1 << 24) | (15 << 16) | 0xff, // 1.15.0 release
+                        middleware_sw_version: 0,
+                        os_sw_version: 0,
+                        board_version: 0,
+                        vendor_id: 0,
+                        product_id: 0,
+                        flight_custom_version: custom,
+                        middleware_custom_version: [0; 8],
+                        os_custom_version: [0; 8],
+                        uid2: [0; 18],
+                    }));
+                }
+                Follow::Stream(id) => {
+                    if let Some((_, s)) = telemetry::stream(id) {
+                        if id == 251 {
+                            for m in controller::encode_all(&snap) {
+                                self.links[link].send(&m);
+                            }
+                        } else if let Some(m) = (s.encode)(&snap) {
+                            self.links[link].send(&m);
+                        }
+                    }
+                }
+                Follow::MessageInterval(id) => {
+                    let iv = self.links[link].rates.interval_us(id).unwrap_or(0);
+                    self.links[link].send(&MavMessage::MESSAGE_INTERVAL(MESSAGE_INTERVAL_DATA {
+                        interval_us: iv,
+                        message_id: id as u16,
+                    }));
+                }
+                Follow::MissionCurrent => {
+                    if let Some(m) = telemetry::mission_current::encode(&snap) {
+                        self.links[link].send(&m);
+                    }
+                }
+            }
+        }
+        self.flush_notes();
+    }
+
+    // ---- wall-clock tick -----------------------------------------------------------------------
+
+    fn on_tick(&mut self) {
+        let now = now_s(self.t0);
+        // Heartbeats, 1 Hz wall clock, also to the plant (which answers the last sender).
+        if now >= self.next_heartbeat_s {
+            self.next_heartbeat_s = now + 1.0;
+            let snap = self.snapshot();
+            if let Some(hb) = heartbeat::encode(&snap) {
+                self.broadcast(&hb);
+                let f = self.plant_enc.encode(&hb);
+                let _ = self.plant.try_send_to(&f, self.plant_addr);
+            }
+        }
+        // Plant watchdog.
+        if let Some(t) = self.last_plant_s {
+            let timeout = self.v.params.get("COM_PLANT_LOSS_T");
+            if now - t > timeout && self.v.prearm().plant_link_alive {
+                self.v.set_plant_alive(false);
+            }
+        }
+        // Ground-station watchdog (any link).
+        let last_gcs = self
+            .links
+            .iter()
+            .filter_map(|l| l.last_heartbeat_s)
+            .fold(None, |a: Option<f64>, b| Some(a.map_or(b, |a| a.max(b))));
+        if let Some(t) = last_gcs {
+            if now - t > self.v.params.get("COM_DL_LOSS_T") && !self.gcs_lost_reported {
+                self.gcs_lost_reported = true;
+                self.v.gcs_lost();
+            }
+        }
+        // Mission protocol timeouts.
+        let outs = self.mission.on_tick(now);
+        self.mission_out(outs);
+        // Streams.
+        let snap = self.snapshot();
+        for l in &mut self.links {
+            for i in l.rates.due(now) {
+                let s = &STREAMS[i];
+                if s.id == 251 {
+                    for m in controller::encode_all(&snap) {
+                        l.send(&m);
+                    }
+                } else if let Some(m) = (s.encode)(&snap) {
+                    l.send(&m);
+                }
+            }
+        }
+        self.flush_notes();
+        let _ = char_array::<1>; // keep the helper in scope for encoders
+    }
+}

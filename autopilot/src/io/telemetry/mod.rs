@@ -1,0 +1,370 @@
+//! Telemetry: a [`Snapshot`] of the vehicle, one encoder per stream (one file each), and the
+//! per-link rate table that SET_MESSAGE_INTERVAL and REQUEST_DATA_STREAM change.
+
+pub mod attitude;
+pub mod attitude_quaternion;
+pub mod battery_status;
+pub mod controller;
+pub mod extended_sys_state;
+pub mod global_position_int;
+pub mod gps_raw_int;
+pub mod ground_truth;
+pub mod heartbeat;
+pub mod home_position;
+pub mod local_position_ned;
+pub mod mission_current;
+pub mod sys_status;
+pub mod vfr_hud;
+
+use crate::core::commander::{LandedState, NavMode};
+use crate::core::geo::LocalOrigin;
+use crate::core::vehicle::{ControlStats, Home, MissionState};
+use mavlink::dialects::common::{MavMessage, HIL_STATE_QUATERNION_DATA};
+use quad_model::State12;
+
+/// Everything the streams encode, taken from the core once per telemetry tick.
+#[derive(Clone, Debug)]
+pub struct Snapshot {
+    /// Vehicle time, µs (the plant's time_usec).
+    pub time_usec: u64,
+    /// Armed.
+    pub armed: bool,
+    /// Reported mode.
+    pub mode: NavMode,
+    /// Something is badly wrong (plant link lost).
+    pub critical: bool,
+    /// State estimate.
+    pub x: Option<State12>,
+    /// Local frame origin.
+    pub origin: LocalOrigin,
+    /// Home.
+    pub home: Option<Home>,
+    /// Landed state.
+    pub landed: LandedState,
+    /// MISSION_CURRENT seq.
+    pub mission_seq: u16,
+    /// Number of mission items.
+    pub mission_total: u16,
+    /// Mission state.
+    pub mission_state: MissionState,
+    /// Mission id.
+    pub mission_id: u32,
+    /// Pre-arm checks pass.
+    pub armable: bool,
+    /// Simulated battery.
+    pub battery: Battery,
+    /// Controller internals.
+    pub control: ControlStats,
+    /// Sum of the rotor commands (throttle for VFR_HUD), model units.
+    pub rotor_sum: f64,
+    /// The plant's last HIL_STATE_QUATERNION (ground truth), if any.
+    pub ground_truth: Option<HIL_STATE_QUATERNION_DATA>,
+}
+
+impl Snapshot {
+    /// time_boot_ms, advancing with vehicle time.
+    pub fn time_boot_ms(&self) -> u32 {
+        (self.time_usec / 1000) as u32
+    }
+}
+
+/// A simple simulated battery: 4S LiPo, current from the rotor commands.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Battery {
+    /// Capacity, mAh.
+    pub capacity_mah: f64,
+    /// Consumed, mAh.
+    pub consumed_mah: f64,
+    /// Current, A.
+    pub current_a: f64,
+}
+
+impl Battery {
+    /// Full battery.
+    pub fn new(capacity_mah: f64) -> Self {
+        Self {
+            capacity_mah,
+            consumed_mah: 0.0,
+            current_a: 0.0,
+        }
+    }
+
+    /// Integrate over `dt_s` with the rotor command sum (0..6).
+    pub fn step(&mut self, dt_s: f64, armed: bool, rotor_sum: f64) {
+        self.current_a = if armed { 1.0 + 12.0 * rotor_sum } else { 0.3 };
+        self.consumed_mah += self.current_a * dt_s.max(0.0) / 3.6;
+    }
+
+    /// Remaining, 0..=1.
+    pub fn remaining(&self) -> f64 {
+        (1.0 - self.consumed_mah / self.capacity_mah).clamp(0.0, 1.0)
+    }
+
+    /// Pack voltage, V (16.8 full to 13.2 empty, minus sag).
+    pub fn voltage_v(&self) -> f64 {
+        13.2 + 3.6 * self.remaining() - 0.01 * self.current_a
+    }
+}
+
+/// A stream: its message id and encoder.
+pub struct Stream {
+    /// MAVLink message id.
+    pub id: u32,
+    /// Name, for logs and docs.
+    pub name: &'static str,
+    /// Encoder; None when there is nothing to say yet (no estimate, no home).
+    pub encode: fn(&Snapshot) -> Option<MavMessage>,
+    /// Default rate, Hz (0: off until requested).
+    pub default_hz: f64,
+    /// REQUEST_DATA_STREAM group (MAV_DATA_STREAM_*).
+    pub group: u8,
+}
+
+/// Every stream, with its default rate (HEARTBEAT is separate: 1 Hz wall clock, always).
+pub const STREAMS: &[Stream] = &[
+    Stream {
+        id: 1,
+        name: "SYS_STATUS",
+        encode: sys_status::encode,
+        default_hz: 2.0,
+        group: 2,
+    },
+    Stream {
+        id: 245,
+        name: "EXTENDED_SYS_STATE",
+        encode: extended_sys_state::encode,
+        default_hz: 2.0,
+        group: 2,
+    },
+    Stream {
+        id: 42,
+        name: "MISSION_CURRENT",
+        encode: mission_current::encode,
+        default_hz: 1.0,
+        group: 2,
+    },
+    Stream {
+        id: 33,
+        name: "GLOBAL_POSITION_INT",
+        encode: global_position_int::encode,
+        default_hz: 10.0,
+        group: 6,
+    },
+    Stream {
+        id: 32,
+        name: "LOCAL_POSITION_NED",
+        encode: local_position_ned::encode,
+        default_hz: 10.0,
+        group: 6,
+    },
+    Stream {
+        id: 30,
+        name: "ATTITUDE",
+        encode: attitude::encode,
+        default_hz: 10.0,
+        group: 10,
+    },
+    Stream {
+        id: 31,
+        name: "ATTITUDE_QUATERNION",
+        encode: attitude_quaternion::encode,
+        default_hz: 10.0,
+        group: 10,
+    },
+    Stream {
+        id: 24,
+        name: "GPS_RAW_INT",
+        encode: gps_raw_int::encode,
+        default_hz: 2.0,
+        group: 1,
+    },
+    Stream {
+        id: 242,
+        name: "HOME_POSITION",
+        encode: home_position::encode,
+        default_hz: 0.5,
+        group: 12,
+    },
+    Stream {
+        id: 147,
+        name: "BATTERY_STATUS",
+        encode: battery_status::encode,
+        default_hz: 0.5,
+        group: 12,
+    },
+    Stream {
+        id: 74,
+        name: "VFR_HUD",
+        encode: vfr_hud::encode,
+        default_hz: 4.0,
+        group: 11,
+    },
+    Stream {
+        id: 251,
+        name: "NAMED_VALUE_FLOAT",
+        encode: controller::encode_first,
+        default_hz: 2.0,
+        group: 12,
+    },
+    Stream {
+        id: 115,
+        name: "HIL_STATE_QUATERNION",
+        encode: ground_truth::encode,
+        default_hz: 0.0,
+        group: 255,
+    },
+];
+
+/// Find a stream by message id.
+pub fn stream(id: u32) -> Option<(usize, &'static Stream)> {
+    STREAMS.iter().enumerate().find(|(_, s)| s.id == id)
+}
+
+/// Per-link intervals, in wall-clock seconds (None: off).
+#[derive(Clone, Debug, PartialEq)]
+pub struct RateTable {
+    interval_s: Vec<Option<f64>>,
+    next_s: Vec<f64>,
+}
+
+impl Default for RateTable {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+/// Why an interval change was refused.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RateError {
+    /// We don't produce that message as a stream.
+    Unsupported,
+    /// Interval not representable.
+    Invalid,
+}
+
+impl RateTable {
+    /// Defaults.
+    pub fn new() -> Self {
+        Self {
+            interval_s: STREAMS
+                .iter()
+                .map(|s| {
+                    if s.default_hz > 0.0 {
+                        Some(1.0 / s.default_hz)
+                    } else {
+                        None
+                    }
+                })
+                .collect(),
+            next_s: vec![0.0; STREAMS.len()],
+        }
+    }
+
+    /// SET_MESSAGE_INTERVAL semantics: `interval_us` -1 off, 0 default, > 0 that interval.
+    pub fn set_interval_us(
+        &mut self,
+        msg_id: u32,
+        interval_us: f64,
+        now_s: f64,
+    ) -> Result<(), RateError> {
+        let (i, s) = stream(msg_id).ok_or(RateError::Unsupported)?;
+        if !interval_us.is_finite() {
+            return Err(RateError::Invalid);
+        }
+        self.interval_s[i] = if interval_us < 0.0 {
+            None
+        } else if interval_us == 0.0 {
+            if s.default_hz > 0.0 {
+                Some(1.0 / s.default_hz)
+            } else {
+                None
+            }
+        } else {
+            // Faster than 200 Hz is pointless on this link.
+            Some((interval_us * 1e-6).max(0.005))
+        };
+        self.next_s[i] = now_s;
+        Ok(())
+    }
+
+    /// Current interval, µs (-1 off), for MESSAGE_INTERVAL.
+    pub fn interval_us(&self, msg_id: u32) -> Option<i32> {
+        let (i, _) = stream(msg_id)?;
+        Some(self.interval_s[i].map(|s| (s * 1e6) as i32).unwrap_or(-1))
+    }
+
+    /// REQUEST_DATA_STREAM: a group (0 = all) at a rate, or stopped.
+    pub fn set_group(&mut self, group: u8, rate_hz: u16, start: bool, now_s: f64) {
+        for (i, s) in STREAMS.iter().enumerate() {
+            if s.group == 255 || (group != 0 && s.group != group) {
+                continue;
+            }
+            self.interval_s[i] = if start && rate_hz > 0 {
+                Some(1.0 / rate_hz as f64)
+            } else {
+                None
+            };
+            self.next_s[i] = now_s;
+        }
+    }
+
+    /// Streams due at `now_s` (wall clock), marking them sent.
+    pub fn due(&mut self, now_s: f64) -> Vec<usize> {
+        let mut out = vec![];
+        for i in 0..STREAMS.len() {
+            if let Some(iv) = self.interval_s[i] {
+                if now_s >= self.next_s[i] {
+                    out.push(i);
+                    // Catch up without bursts after a stall.
+                    self.next_s[i] = (self.next_s[i] + iv).max(now_s);
+                }
+            }
+        }
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn set_message_interval_changes_the_count() {
+        let mut r = RateTable::new();
+        let count = |r: &mut RateTable, id: u32, from: f64, to: f64| {
+            let (idx, _) = stream(id).unwrap();
+            let mut n = 0;
+            let mut t = from;
+            while t < to {
+                n += r.due(t).iter().filter(|&&i| i == idx).count();
+                t += 0.001;
+            }
+            n
+        };
+        assert_eq!(count(&mut r, 31, 0.0, 10.0), 100); // 10 Hz default
+        r.set_interval_us(31, 20_000.0, 10.0).unwrap();
+        assert_eq!(count(&mut r, 31, 10.0, 20.0), 500);
+        r.set_interval_us(31, -1.0, 20.0).unwrap();
+        assert_eq!(count(&mut r, 31, 20.0, 30.0), 0);
+        assert_eq!(r.interval_us(31), Some(-1));
+        r.set_interval_us(31, 0.0, 30.0).unwrap();
+        assert_eq!(count(&mut r, 31, 30.0, 40.0), 100);
+        assert_eq!(
+            r.set_interval_us(9999, 1.0, 0.0),
+            Err(RateError::Unsupported)
+        );
+        assert_eq!(count(&mut r, 115, 0.0, 10.0), 0);
+        r.set_interval_us(115, 1e6 / 15.0, 40.0).unwrap();
+        assert_eq!(count(&mut r, 115, 40.0, 42.0), 30);
+    }
+
+    #[test]
+    fn data_stream_groups() {
+        let mut r = RateTable::new();
+        r.set_group(0, 0, false, 0.0);
+        assert!(r.due(100.0).is_empty());
+        r.set_group(6, 5, true, 100.0);
+        let due: Vec<u32> = r.due(100.0).into_iter().map(|i| STREAMS[i].id).collect();
+        assert_eq!(due, vec![33, 32]);
+    }
+}

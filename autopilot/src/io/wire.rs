@@ -1,0 +1,216 @@
+//! MAVLink framing at the socket boundary: datagrams to messages (v1 and v2 accepted, CRC
+//! checked), messages to v2 frames. Frames that decode as MAVLink but carry a value our
+//! dialect has no enum for (a command id we don't know) are kept as [`Unparsed`] so the
+//! command handler can still refuse them with a COMMAND_ACK.
+
+use mavlink::dialects::common::{MavMessage, COMMAND_ACK_DATA};
+use mavlink::{MavHeader, MavlinkReader, Message};
+
+/// Our identity on every link.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Identity {
+    /// System id (1 + instance).
+    pub sysid: u8,
+    /// Component id (1, MAV_COMP_ID_AUTOPILOT1).
+    pub compid: u8,
+}
+
+/// A frame that passed the CRC but not our dialect's enums.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Unparsed {
+    /// COMMAND_LONG / COMMAND_INT with a command id or frame we have no enum for.
+    Command {
+        /// The raw MAV_CMD.
+        command: u16,
+        /// Target system.
+        target_system: u8,
+        /// Target component.
+        target_component: u8,
+    },
+    /// Anything else.
+    Other {
+        /// Message id.
+        msg_id: u32,
+    },
+}
+
+/// One received frame.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Inbound {
+    /// Sender.
+    pub sysid: u8,
+    /// Sender component.
+    pub compid: u8,
+    /// The message, or what we could read of it.
+    pub msg: Result<MavMessage, Unparsed>,
+}
+
+/// Every CRC-valid frame in a datagram, in order. Never panics on any input.
+pub fn parse_datagram(buf: &[u8]) -> Vec<Inbound> {
+    let mut out = vec![];
+    let mut reader = MavlinkReader::new(buf);
+    // A datagram holds at most a few frames; the bound protects against pathological input.
+    for _ in 0..64 {
+        let raw = match reader.read_any_raw_message::<MavMessage>() {
+            Ok(r) => r,
+            Err(mavlink::error::MessageReadError::Io(_)) => break,
+            Err(_) => continue,
+        };
+        let sysid = raw.system_id().min(255) as u8;
+        let compid = raw.component_id();
+        let id = raw.message_id();
+        let payload = raw.payload();
+        let msg = MavMessage::parse(raw.version(), id, payload).map_err(|_| unparsed(id, payload));
+        out.push(Inbound { sysid, compid, msg });
+    }
+    out
+}
+
+fn unparsed(msg_id: u32, payload: &[u8]) -> Unparsed {
+    // COMMAND_LONG and COMMAND_INT both carry command (u16) at byte 28, targets at 30 and 31;
+    // MAVLink 2 truncates trailing zeros, so read with zero fill.
+    if msg_id == 76 || msg_id == 75 {
+        let b = |i: usize| payload.get(i).copied().unwrap_or(0);
+        return Unparsed::Command {
+            command: u16::from_le_bytes([b(28), b(29)]),
+            target_system: b(30),
+            target_component: b(31),
+        };
+    }
+    Unparsed::Other { msg_id }
+}
+
+/// Encodes frames with one sequence counter per link.
+#[derive(Clone, Debug)]
+pub struct Encoder {
+    id: Identity,
+    seq: u8,
+}
+
+impl Encoder {
+    /// For an identity.
+    pub fn new(id: Identity) -> Self {
+        Self { id, seq: 0 }
+    }
+
+    fn header(&mut self) -> MavHeader {
+        let h = MavHeader {
+            system_id: self.id.sysid as u32,
+            component_id: self.id.compid,
+            sequence: self.seq,
+        };
+        self.seq = self.seq.wrapping_add(1);
+        h
+    }
+
+    /// A MAVLink 2 frame.
+    pub fn encode(&mut self, msg: &MavMessage) -> Vec<u8> {
+        let mut buf = Vec::with_capacity(64);
+        let h = self.header();
+        // Writing into a Vec cannot fail.
+        let _ = mavlink::write_v2_msg(&mut buf, h, msg);
+        buf
+    }
+
+    /// A COMMAND_ACK for a command id our dialect has no enum for (so the typed struct can't
+    /// carry it): encode with a placeholder id, patch the id bytes, recompute the CRC.
+    pub fn encode_raw_command_ack(
+        &mut self,
+        command: u16,
+        result: u8,
+        target: (u8, u8),
+    ) -> Vec<u8> {
+        let ack = MavMessage::COMMAND_ACK(COMMAND_ACK_DATA {
+            result: mavlink::dialects::common::MavResult::DEFAULT,
+            target_system: target.0,
+            target_component: target.1,
+            ..Default::default()
+        });
+        let mut f = self.encode(&ack);
+        let len = f[1] as usize;
+        if f.len() < 10 + len + 2 {
+            return f;
+        }
+        // Payload: command u16, result u8, progress, result_param2, targets. Re-serialize the
+        // first three bytes; the length may grow if the placeholder truncated them.
+        let mut payload = f[10..10 + len].to_vec();
+        payload.resize(payload.len().max(3), 0);
+        payload[0..2].copy_from_slice(&command.to_le_bytes());
+        payload[2] = result;
+        while payload.len() > 1 && payload.last() == Some(&0) {
+            payload.pop();
+        }
+        let mut frame = f[..10].to_vec();
+        frame[1] = payload.len() as u8;
+        frame.extend_from_slice(&payload);
+        let crc = mavlink::calculate_crc(&frame[1..], MavMessage::extra_crc(77));
+        frame.extend_from_slice(&crc.to_le_bytes());
+        f = frame;
+        f
+    }
+}
+
+/// NUL-padded fixed-size text.
+pub fn char_array<const N: usize>(s: &str) -> mavlink::types::CharArray<N> {
+    let mut b = [0u8; N];
+    for (d, c) in b.iter_mut().zip(s.bytes()) {
+        *d = c;
+    }
+    mavlink::types::CharArray::new(b)
+}
+
+/// The text of a fixed-size field, up to the first NUL (invalid UTF-8: lossy).
+pub fn char_str<const N: usize>(a: &mavlink::types::CharArray<N>) -> String {
+    let bytes: &[u8; N] = a;
+    let end = bytes.iter().position(|&c| c == 0).unwrap_or(N);
+    String::from_utf8_lossy(&bytes[..end]).into_owned()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use mavlink::dialects::common::*;
+
+    #[test]
+    fn round_trip_and_garbage() {
+        let mut e = Encoder::new(Identity {
+            sysid: 1,
+            compid: 1,
+        });
+        let hb = MavMessage::HEARTBEAT(HEARTBEAT_DATA::default());
+        let mut dgram = e.encode(&hb);
+        dgram.extend_from_slice(&[0xfd, 3, 0, 0]); // truncated frame after a good one
+        let got = parse_datagram(&dgram);
+        assert_eq!(got.len(), 1);
+        assert_eq!(got[0].msg, Ok(hb));
+        for n in 0..dgram.len() {
+            let _ = parse_datagram(&dgram[..n]);
+        }
+        let noise: Vec<u8> = (0..2000u32)
+            .map(|i| (i.wrapping_mul(2654435761) >> 13) as u8)
+            .collect();
+        let _ = parse_datagram(&noise);
+    }
+
+    #[test]
+    fn unknown_command_id_is_kept_and_refused_in_a_valid_ack() {
+        // Build a COMMAND_LONG with a known id, then patch in an unknown one (31999).
+        let mut e = Encoder::new(Identity {
+            sysid: 255,
+            compid: 190,
+        });
+        let f = e.encode_raw_command_ack(31999, 3, (255, 190));
+        let got = parse_datagram(&f);
+        assert_eq!(got.len(), 1, "ack with an unknown id still passes the CRC");
+        assert_eq!(got[0].msg, Err(Unparsed::Other { msg_id: 77 }));
+        // A known id through the same path decodes fully.
+        let f = e.encode_raw_command_ack(400, 3, (255, 190));
+        match &parse_datagram(&f)[0].msg {
+            Ok(MavMessage::COMMAND_ACK(a)) => {
+                assert_eq!(a.command, MavCmd::MAV_CMD_COMPONENT_ARM_DISARM);
+                assert_eq!(a.result, MavResult::MAV_RESULT_UNSUPPORTED);
+            }
+            other => panic!("{other:?}"),
+        }
+    }
+}
