@@ -3,7 +3,7 @@
 //! The demo and the whole-flight benchmark both fly through here.
 
 use crate::mission_file::{self, MissionItem};
-use mavlink::common::{MavCmd, MavFrame, MavMessage};
+use mavlink::dialects::common::{MavCmd, MavFrame, MavMessage};
 use num_traits::FromPrimitive;
 use quad_model::geo::GeoPoint;
 use sitl_harness::{Client, Item, Program, Sitl, SitlOptions};

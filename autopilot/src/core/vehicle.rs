@@ -230,6 +230,7 @@ impl Vehicle {
                 p.get("MPC_OBS_P2"),
                 p.get("MPC_OBS_P3"),
             ],
+            ..CascadeConfig::default()
         }
     }
 
