@@ -5,6 +5,7 @@
 //! reference over the horizon) and its [`ControlOutput`].
 
 pub mod cascade;
+pub mod flight;
 pub mod invariant;
 pub mod lqr;
 pub mod nmpc;
@@ -13,6 +14,7 @@ pub mod polytope;
 pub mod qp;
 pub mod subsystem;
 pub mod target;
+pub mod trajectory;
 
 pub use cascade::{Cascade, Diagnostics};
 pub use subsystem::StepPath;
@@ -52,7 +54,9 @@ pub struct CascadeConfig {
     pub terminal_input_margin: [f64; 4],
     /// Use the exact unconstrained shortcut when it meets every constraint.
     pub shortcut: bool,
-    /// Solver time limit as a fraction of `ts_s`.
+    /// Solver time limit as a fraction of `ts_s`; below 1 in flight (the default 0.5 leaves half
+    /// the period for the rest of the loop). Offline runs (tests, figures) may raise it so a loaded
+    /// machine cannot turn into `MaxTime` fallbacks.
     pub solver_time_fraction: f64,
 }
 
@@ -80,8 +84,8 @@ impl CascadeConfig {
                 return bad("terminal_input_margin must leave the origin inside the input box");
             }
         }
-        if !(self.solver_time_fraction > 0.0 && self.solver_time_fraction < 1.0) {
-            return bad("solver_time_fraction must be in (0, 1)");
+        if !(self.solver_time_fraction > 0.0 && self.solver_time_fraction <= 1000.0) {
+            return bad("solver_time_fraction must be in (0, 1000]");
         }
         Ok(())
     }
@@ -92,8 +96,15 @@ impl Default for CascadeConfig {
         Self {
             ts_s: 0.1,
             horizon: 50,
-            q_diag: [vec![1.0; 4], vec![1.0; 4], vec![1.0; 2], vec![1.0; 2]],
-            r: [10.0; 4],
+            // [rate, tilt, velocity, position] for x and y, [velocity, position] for z,
+            // [rate, yaw] for yaw: see docs/control.md for the study behind them
+            q_diag: [
+                vec![1.0, 1.0, 300.0, 1000.0],
+                vec![1.0, 1.0, 300.0, 1000.0],
+                vec![30.0, 1000.0],
+                vec![1.0, 100.0],
+            ],
+            r: [1.0, 1.0, 0.3, 1.0],
             observer_poles: [0.5, 0.6, 0.7],
             offset_free_z: true,
             offset_free_xy: false,

@@ -1,15 +1,19 @@
 //! The MPC of one subsystem: a sparse QP over the whole horizon, built once, re-solved with new
 //! vectors each step, with the exact unconstrained shortcut in front of it.
 //!
-//! Decision vector `z = [x_0 .. x_N, w_0 .. w_{N-1}, s_1 .. s_N, s_T]`: N+1 state nodes, N input
-//! moves (N counts input moves), one tilt slack per predicted node (x and y only) and one slack
-//! for the terminal set. Cost
-//! `Σ_{k<N} |x_k - xr_k|²_Q + R (w_k - wr_k)² + |x_N - xr_N|²_P + ρ Σ s + ε Σ s²`
-//! with P the DARE solution. Constraints: `x_0 = x̂`, `x_{k+1} = A x_k + B (w_k + d)`, the input
-//! box (hard: always satisfiable), `|tilt_k| <= 0.035 + s_k` (k >= 1) and the terminal set
-//! `H (x_N - xr_N) <= h + s_T`. The L1 weight ρ exceeds every multiplier met in practice, so the
-//! slacks stay zero whenever the hard problem is feasible (exact penalty); a nonzero slack is
-//! counted as a softening.
+//! Delta formulation (seed section 3.2) around the reference trajectory `(xr_k, wr_k)` of
+//! [`super::target`]: `Δx_k = x_k - xr_k`, `Δw_k = w_k - wr_k`. Decision vector
+//! `z = [Δx_0 .. Δx_N, Δw_0 .. Δw_{N-1}, s_1 .. s_N, s_T]`: N+1 state nodes, N input moves
+//! (N counts input moves), one tilt slack per predicted node (x and y only) and one slack for the
+//! terminal set. Cost `Σ_{k<N} |Δx_k|²_Q + R Δw_k² + |Δx_N|²_P + ρ Σ s + ε Σ s²` with P the DARE
+//! solution, so P, A and q never change; each step rewrites b only:
+//! `Δx_0 = x̂ - xr_0`, `Δx_{k+1} = A Δx_k + B Δw_k + e_k` with `e_k = A xr_k + B (wr_k + d) - xr_{k+1}`
+//! (zero for a steady reference), the input box shifted by `wr_k` (hard: always satisfiable),
+//! `|tilt_k| <= 0.035 + s_k` shifted by the reference tilt (k >= 1) and the terminal set
+//! `H Δx_N <= h + s_T`. The L1 weight ρ exceeds the multipliers met in practice, so the slacks
+//! stay zero whenever the hard problem is feasible (exact penalty); a nonzero slack is counted as
+//! a softening. Working in deltas also keeps the objective at the size of the tracking cost, so
+//! clarabel's relative gap tolerance means what it says.
 
 use super::invariant::{lqr_constraint_set, maximal_invariant_set, InvariantSet};
 use super::lqr::dare;
@@ -20,10 +24,12 @@ use super::ControlError;
 use nalgebra::{DMatrix, DVector};
 use quad_model::{Axis, Params, Subsystem};
 
-/// Linear weight of the slacks (exact penalty).
-const SLACK_L1: f64 = 1e5;
-/// Small quadratic weight of the slacks (keeps the KKT system regular).
-const SLACK_L2: f64 = 1.0;
+/// Linear weight of the slacks (exact penalty), relative to the largest entry of the DARE P: the
+/// multipliers of the tilt and terminal rows scale with the cost, so a fixed weight would stop
+/// being exact for stiff tunings.
+const SLACK_L1_REL: f64 = 100.0;
+/// Quadratic weight of the slacks relative to the same scale (keeps the KKT system regular).
+const SLACK_L2_REL: f64 = 1.0;
 /// A slack above this counts as a softened constraint.
 const SLACK_ACTIVE: f64 = 1e-6;
 
@@ -77,8 +83,7 @@ pub struct SubsystemMpc {
     n: usize,
     a: Vec<f64>,
     b: Vec<f64>,
-    /// Q diagonal, DARE P (row-major), LQR K (u = -Kx).
-    q: Vec<f64>,
+    /// DARE P (row-major), LQR K (u = -Kx).
     p: Vec<f64>,
     k: Vec<f64>,
     /// Terminal set in delta coordinates and how it was found.
@@ -93,6 +98,7 @@ pub struct SubsystemMpc {
     xr: Vec<f64>,
     ur: Vec<f64>,
     lin: Vec<f64>,
+    resid: Vec<f64>,
     ff: Vec<f64>,
     xpred: Vec<f64>,
     tmp: Vec<f64>,
@@ -180,7 +186,6 @@ impl SubsystemMpc {
             n,
             a: row_major(&ad),
             b: bd.column(0).iter().copied().collect(),
-            q: setup.q_diag.clone(),
             p: row_major(&sol.p),
             k: sol.k.row(0).iter().copied().collect(),
             terminal,
@@ -193,6 +198,7 @@ impl SubsystemMpc {
             xr: vec![0.0; nodes * n],
             ur: vec![0.0; setup.horizon],
             lin: vec![0.0; nodes * n],
+            resid: vec![0.0; setup.horizon * n],
             ff: vec![0.0; setup.horizon],
             xpred: vec![0.0; nodes * n],
             tmp: vec![0.0; n],
@@ -225,15 +231,17 @@ impl SubsystemMpc {
     pub fn step(&mut self, x0: &[f64], r: &[f64], d: f64) -> SubsystemStep {
         debug_assert_eq!(r.len(), self.setup.horizon + 1);
         self.targets.trajectory(r, d, &mut self.xr, &mut self.ur);
-        if self.shortcut_enabled && self.unconstrained(x0, d) {
+        self.reference_residuals(d);
+        let n = self.n;
+        if self.shortcut_enabled && self.unconstrained(x0) {
             return SubsystemStep {
-                w: self.ff[0] - dot(&self.k, x0),
+                w: self.ur[0] + self.ff[0] - dot_diff(&self.k, x0, &self.xr[..n]),
                 path: StepPath::Shortcut,
                 softened: 0,
                 iterations: 0,
             };
         }
-        self.fill_vectors(x0, d);
+        self.fill_b(x0);
         let (lo, hi) = self.setup.axis.input_box();
         let outcome = match self.qp.solve(&self.q_vec, &self.b_vec) {
             Ok(o) => o,
@@ -246,13 +254,13 @@ impl SubsystemMpc {
                 .filter(|&i| z[i] > SLACK_ACTIVE)
                 .count() as u32;
             SubsystemStep {
-                w: z[self.layout.u0].clamp(lo, hi),
+                w: (self.ur[0] + z[self.layout.u0]).clamp(lo, hi),
                 path: StepPath::Qp(outcome),
                 softened,
                 iterations,
             }
         } else {
-            let w = (self.ur[0] - dot_diff(&self.k, x0, &self.xr[..self.n])).clamp(lo, hi);
+            let w = (self.ur[0] - dot_diff(&self.k, x0, &self.xr[..n])).clamp(lo, hi);
             SubsystemStep {
                 w,
                 path: StepPath::Fallback(outcome),
@@ -262,45 +270,55 @@ impl SubsystemMpc {
         }
     }
 
-    /// The finite-horizon LQR with the reference (stationary Riccati because P_N = P): affine
+    /// `e_k = A xr_k + B (wr_k + d) - xr_{k+1}`: how far the reference trajectory is from being
+    /// a solution of the model (zero for a steady reference), the offset of the delta dynamics.
+    fn reference_residuals(&mut self, d: f64) {
+        let n = self.n;
+        for k in 0..self.setup.horizon {
+            for i in 0..n {
+                let ax: f64 = (0..n).map(|j| self.a[i * n + j] * self.xr[k * n + j]).sum();
+                self.resid[k * n + i] =
+                    ax + self.b[i] * (self.ur[k] + d) - self.xr[(k + 1) * n + i];
+            }
+        }
+    }
+
+    /// The finite-horizon LQR in delta coordinates (stationary Riccati because P_N = P): affine
     /// terms backwards, then the prediction forwards. True when it meets every constraint, in
     /// which case it is the QP's optimum (all slacks zero, every inequality inactive).
-    fn unconstrained(&mut self, x0: &[f64], d: f64) -> bool {
+    fn unconstrained(&mut self, x0: &[f64]) -> bool {
         let (n, big_n) = (self.n, self.setup.horizon);
         let s = self.setup.r + quad(&self.p, &self.b, &self.b, n);
-        // lin_N = -P xr_N
-        for i in 0..n {
-            self.lin[big_n * n + i] = -(0..n)
-                .map(|j| self.p[i * n + j] * self.xr[big_n * n + j])
-                .sum::<f64>();
-        }
+        self.lin[big_n * n..].iter_mut().for_each(|v| *v = 0.0);
         for k in (0..big_n).rev() {
             let next = (k + 1) * n;
-            // g_k = -(B'P B d + B' lin_{k+1} - R ur_k) / S
-            let bpb = quad(&self.p, &self.b, &self.b, n);
-            let bl = dot(&self.b, &self.lin[next..next + n]);
-            let g = -(bpb * d + bl - self.setup.r * self.ur[k]) / s;
+            let e = &self.resid[k * n..(k + 1) * n];
+            // g_k = -(B'P e_k + B' lin_{k+1}) / S
+            let bpe = quad(&self.p, &self.b, e, n);
+            let g = -(bpe + dot(&self.b, &self.lin[next..next + n])) / s;
             self.ff[k] = g;
-            // lin_k = -Q xr_k - K' R (g - ur_k) + Acl' (P c + lin_{k+1}), c = B (g + d)
+            // lin_k = Acl' (P (B g + e) + lin_{k+1}) - K' R g
             for i in 0..n {
-                let pc: f64 = (0..n).map(|j| self.p[i * n + j] * self.b[j]).sum::<f64>() * (g + d);
+                let pc: f64 = (0..n)
+                    .map(|j| self.p[i * n + j] * (self.b[j] * g + e[j]))
+                    .sum();
                 self.tmp[i] = pc + self.lin[next + i];
             }
+            let btv = dot(&self.b, &self.tmp);
             for i in 0..n {
                 // Acl' v = A' v - K' (B' v)
                 let atv: f64 = (0..n).map(|j| self.a[j * n + i] * self.tmp[j]).sum();
-                let btv = dot(&self.b, &self.tmp);
-                self.lin[k * n + i] = -self.q[i] * self.xr[k * n + i]
-                    - self.k[i] * self.setup.r * (g - self.ur[k])
-                    + atv
-                    - self.k[i] * btv;
+                self.lin[k * n + i] = atv - self.k[i] * btv - self.k[i] * self.setup.r * g;
             }
         }
-        // forward prediction and constraint check
+        // forward prediction of the deltas and the constraint check in absolute terms
         let (lo, hi) = self.setup.axis.input_box();
-        self.xpred[..n].copy_from_slice(x0);
+        for i in 0..n {
+            self.xpred[i] = x0[i] - self.xr[i];
+        }
         for k in 0..big_n {
-            let w = self.ff[k] - dot(&self.k, &self.xpred[k * n..(k + 1) * n]);
+            let du = self.ff[k] - dot(&self.k, &self.xpred[k * n..(k + 1) * n]);
+            let w = du + self.ur[k];
             if w < lo || w > hi {
                 return false;
             }
@@ -308,10 +326,10 @@ impl SubsystemMpc {
                 let ax: f64 = (0..n)
                     .map(|j| self.a[i * n + j] * self.xpred[k * n + j])
                     .sum();
-                self.xpred[(k + 1) * n + i] = ax + self.b[i] * (w + d);
+                self.xpred[(k + 1) * n + i] = ax + self.b[i] * du + self.resid[k * n + i];
             }
             if let Some((ti, tlo, thi)) = self.tilt {
-                let t = self.xpred[(k + 1) * n + ti];
+                let t = self.xpred[(k + 1) * n + ti] + self.xr[(k + 1) * n + ti];
                 if t < tlo || t > thi {
                     return false;
                 }
@@ -320,42 +338,32 @@ impl SubsystemMpc {
         let set = &self.terminal.set;
         (0..set.n_rows()).all(|r| {
             let v: f64 = (0..n)
-                .map(|j| set.h[(r, j)] * (self.xpred[big_n * n + j] - self.xr[big_n * n + j]))
+                .map(|j| set.h[(r, j)] * self.xpred[big_n * n + j])
                 .sum();
             v <= set.k[r]
         })
     }
 
-    fn fill_vectors(&mut self, x0: &[f64], d: f64) {
+    /// The per-step part of b: initial delta, reference residuals, constraints shifted by the
+    /// reference (the terminal rows are constant in delta coordinates; q never changes).
+    fn fill_b(&mut self, x0: &[f64]) {
         let l = self.layout;
         let n = self.n;
-        for k in 0..=l.horizon {
-            for i in 0..n {
-                self.q_vec[l.x(k, i)] = if k < l.horizon {
-                    -2.0 * self.q[i] * self.xr[k * n + i]
-                } else {
-                    -2.0 * (0..n)
-                        .map(|j| self.p[i * n + j] * self.xr[k * n + j])
-                        .sum::<f64>()
-                };
-            }
+        for i in 0..n {
+            self.b_vec[i] = x0[i] - self.xr[i];
         }
+        self.b_vec[n..n + l.horizon * n].copy_from_slice(&self.resid);
+        let (lo, hi) = self.setup.axis.input_box();
         for k in 0..l.horizon {
-            self.q_vec[l.u0 + k] = -2.0 * self.setup.r * self.ur[k];
+            self.b_vec[l.row_u + 2 * k] = hi - self.ur[k];
+            self.b_vec[l.row_u + 2 * k + 1] = self.ur[k] - lo;
         }
-        // b: x_0 = x̂, dynamics rhs B d, terminal offsets h + H xr_N
-        self.b_vec[..n].copy_from_slice(x0);
-        for k in 0..l.horizon {
-            for i in 0..n {
-                self.b_vec[n + k * n + i] = self.b[i] * d;
+        if let Some((ti, tlo, thi)) = self.tilt {
+            for k in 0..l.horizon {
+                let t = self.xr[(k + 1) * n + ti];
+                self.b_vec[l.row_tilt + 3 * k] = thi - t;
+                self.b_vec[l.row_tilt + 3 * k + 1] = t - tlo;
             }
-        }
-        let set = &self.terminal.set;
-        for r in 0..set.n_rows() {
-            let hx: f64 = (0..n)
-                .map(|j| set.h[(r, j)] * self.xr[l.horizon * n + j])
-                .sum();
-            self.b_vec[l.row_term + r] = set.k[r] + hx;
         }
     }
 }
@@ -412,9 +420,10 @@ fn build_qp(
         }
     }
     let mut qv = vec![0.0; l.n_vars];
+    let scale = p.amax().max(1.0);
     for (s, qs) in qv.iter_mut().enumerate().skip(l.s0) {
-        pu.push((s, s, SLACK_L2));
-        *qs = SLACK_L1;
+        pu.push((s, s, SLACK_L2_REL * scale));
+        *qs = SLACK_L1_REL * scale;
     }
     let mut at = Triplets::new();
     let n_rows = l.row_term + term.n_rows() + 1;

@@ -1,0 +1,143 @@
+//! The nonlinear model (RK4 at 1 kHz, ZOH per period, in process) flying the letters with the
+//! cascade: the seed's section 4 and 5 deliverables, with the reference trajectory previewed.
+
+use autopilot::control::flight::{altitude_recovery, fly, path_metrics, FlightLog, Plant};
+use autopilot::control::trajectory::PolylineTrajectory;
+use autopilot::control::{Cascade, CascadeConfig, RefPoint};
+use nalgebra::Vector3;
+use quad_model::letters::{CORNERS_M, COURSE_DURATION_S};
+use quad_model::{Params, State12};
+
+const T: f64 = COURSE_DURATION_S;
+
+fn z_ref(t: f64) -> f64 {
+    (t / T).min(1.0)
+}
+
+fn letters(ts_s: f64, plant: &Plant) -> FlightLog {
+    let config = CascadeConfig {
+        ts_s,
+        // offline: a loaded test machine must not turn into MaxTime fallbacks
+        solver_time_fraction: 100.0,
+        ..CascadeConfig::default()
+    };
+    let mut cascade = Cascade::new(&config).unwrap();
+    let path = PolylineTrajectory::letters(T);
+    let reference = |t: f64| {
+        let (x, y) = path.position(t);
+        RefPoint {
+            pos_enu_m: Vector3::new(x, y, z_ref(t)),
+            yaw_rad: 0.0,
+        }
+    };
+    fly(
+        &mut cascade,
+        plant,
+        State12::zeros(),
+        T + 3.0,
+        true,
+        &reference,
+    )
+}
+
+#[test]
+fn letters_pass_every_corner_within_the_tilt_limits_at_both_periods() {
+    for ts in [0.1, 0.2] {
+        let log = letters(ts, &Plant::default());
+        let m = path_metrics(&log, &CORNERS_M, &z_ref);
+        println!(
+            "Ts {ts}: {m:?}, softened {}, fallbacks {}",
+            log.softened, log.fallbacks
+        );
+        assert!(
+            m.corner_miss_m < 0.025,
+            "Ts {ts}: a corner missed by {:.3} m",
+            m.corner_miss_m
+        );
+        assert!(
+            m.cross_max_m < 0.03,
+            "Ts {ts}: cross-track {:.3} m",
+            m.cross_max_m
+        );
+        assert!(
+            m.cross_rms_m < 0.01,
+            "Ts {ts}: cross-track RMS {:.4} m",
+            m.cross_rms_m
+        );
+        assert!(
+            m.alt_rms_m < 0.005,
+            "Ts {ts}: altitude RMS {:.4} m",
+            m.alt_rms_m
+        );
+        // 0.035 rad per axis in the model; the nonlinear coupling may add a few mrad
+        assert!(
+            log.max_roll_pitch_rad < 0.035 + 0.005,
+            "Ts {ts}: roll/pitch reached {:.4} rad",
+            log.max_roll_pitch_rad
+        );
+        assert_eq!(log.fallbacks, 0, "Ts {ts}: no solver fallback");
+    }
+}
+
+fn assert_offset_free(log: &FlightLog, truth_kg: f64, what: &str) {
+    let (drop, last_out) = altitude_recovery(log, &z_ref, 0.01);
+    let mass = log.extra_mass_kg.last().copied().flatten().unwrap();
+    println!("{what}: drop {drop:.3} m, within 1 cm from {last_out:.2} s, mass {mass:.3} kg");
+    assert!(
+        last_out < 10.0,
+        "{what}: altitude error above 1 cm until {last_out:.1} s"
+    );
+    assert!(
+        (mass - truth_kg).abs() < 0.05 * truth_kg,
+        "{what}: mass estimate {mass:.3} kg vs {truth_kg:.3} kg"
+    );
+    // without the observer the same flight would hang below the ramp: the drop stays bounded
+    assert!(drop < 0.2, "{what}: dropped {drop:.3} m");
+}
+
+#[test]
+fn offset_free_with_the_rotor_bias_and_with_a_payload() {
+    let p = Params::nominal();
+    let bias_mass = -(-0.1) * 4.0 * p.k_f_n / p.g_m_s2;
+    let log = letters(
+        0.1,
+        &Plant {
+            rotor_bias: -0.1,
+            ..Plant::default()
+        },
+    );
+    assert_offset_free(&log, bias_mass, "bias -0.1");
+    let log = letters(
+        0.1,
+        &Plant {
+            params: p.with_payload(1.14),
+            rotor_bias: 0.0,
+        },
+    );
+    assert_offset_free(&log, 1.14, "payload 1.14 kg");
+}
+
+#[test]
+fn without_the_observer_the_bias_leaves_an_offset() {
+    // the check above can fail: with offset-free z off the altitude never comes back
+    let config = CascadeConfig {
+        offset_free_z: false,
+        solver_time_fraction: 100.0,
+        ..CascadeConfig::default()
+    };
+    let mut cascade = Cascade::new(&config).unwrap();
+    let hold = |_t: f64| RefPoint {
+        pos_enu_m: Vector3::new(0.0, 0.0, 1.0),
+        yaw_rad: 0.0,
+    };
+    let mut x0 = State12::zeros();
+    x0[quad_model::ix::Z] = 1.0;
+    let plant = Plant {
+        rotor_bias: -0.1,
+        ..Plant::default()
+    };
+    let log = fly(&mut cascade, &plant, x0, 10.0, true, &hold);
+    let z_end = log.x.last().unwrap()[quad_model::ix::Z];
+    assert!(z_end < 0.99, "steady offset expected, z = {z_end}");
+    assert!(log.extra_mass_kg.iter().all(Option::is_none));
+}
