@@ -313,8 +313,8 @@ impl SubsystemMpc {
         }
         // forward prediction of the deltas and the constraint check in absolute terms
         let (lo, hi) = self.setup.axis.input_box();
-        for i in 0..n {
-            self.xpred[i] = x0[i] - self.xr[i];
+        for ((p, x), r) in self.xpred[..n].iter_mut().zip(x0).zip(&self.xr[..n]) {
+            *p = x - r;
         }
         for k in 0..big_n {
             let du = self.ff[k] - dot(&self.k, &self.xpred[k * n..(k + 1) * n]);
@@ -349,8 +349,8 @@ impl SubsystemMpc {
     fn fill_b(&mut self, x0: &[f64]) {
         let l = self.layout;
         let n = self.n;
-        for i in 0..n {
-            self.b_vec[i] = x0[i] - self.xr[i];
+        for ((b, x), r) in self.b_vec[..n].iter_mut().zip(x0).zip(&self.xr[..n]) {
+            *b = x - r;
         }
         self.b_vec[n..n + l.horizon * n].copy_from_slice(&self.resid);
         let (lo, hi) = self.setup.axis.input_box();
