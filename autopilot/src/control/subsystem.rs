@@ -180,6 +180,10 @@ impl SubsystemMpc {
             loop_settings(setup.time_limit_s),
         )
         .map_err(|e| ControlError::Qp(axis, e))?;
+        // one solve at the origin now, so the solver's first-call allocations happen at build
+        let mut qp = qp;
+        qp.solve(&q_vec, &b_vec)
+            .map_err(|e| ControlError::Qp(axis, e))?;
         let nodes = setup.horizon + 1;
         Ok(Self {
             setup: setup.clone(),

@@ -1,0 +1,112 @@
+//! `Cascade::step` must not allocate: a counting global allocator watches a letters flight.
+//! (Its own test binary, so no other test's allocations are counted.)
+//!
+//! One exception we cannot remove from outside: clarabel 0.11's `solve` resets its internal
+//! timer tree and re-inserts one `HashMap` entry (`Timers::start_as_current`), one small
+//! allocation per solver call. So: zero allocations on steps where every axis took the
+//! shortcut, and at most one per QP actually solved otherwise.
+
+use autopilot::control::trajectory::PolylineTrajectory;
+use autopilot::control::{Cascade, CascadeConfig, RefPoint, StepPath};
+use nalgebra::Vector3;
+use quad_model::{rk4_step, Params, State12};
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+
+struct Counting;
+
+static COUNTING: AtomicBool = AtomicBool::new(false);
+static ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        if COUNTING.load(Ordering::Relaxed) {
+            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        }
+        System.alloc(layout)
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        System.dealloc(ptr, layout)
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        if COUNTING.load(Ordering::Relaxed) {
+            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        }
+        System.realloc(ptr, layout, new_size)
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+#[test]
+fn cascade_step_does_not_allocate_on_the_shortcut_or_the_qp_path() {
+    let config = CascadeConfig {
+        solver_time_fraction: 100.0,
+        ..CascadeConfig::default()
+    };
+    let mut cascade = Cascade::new(&config).unwrap();
+    let path = PolylineTrajectory::letters(40.0);
+    let p = Params::nominal();
+    let n = config.horizon;
+    let ts = config.ts_s;
+    let mut refs = vec![
+        RefPoint {
+            pos_enu_m: Vector3::zeros(),
+            yaw_rad: 0.0
+        };
+        n + 1
+    ];
+    let mut x = State12::zeros();
+    cascade.reset(&x);
+    let (mut qp_steps, mut shortcut_steps, mut shortcut_only_steps) = (0, 0, 0);
+    let mut allocating_steps = Vec::new();
+    for k in 0..400 {
+        let t = k as f64 * ts;
+        for (j, r) in refs.iter_mut().enumerate() {
+            let (px, py) = path.position(t + j as f64 * ts);
+            *r = RefPoint {
+                pos_enu_m: Vector3::new(px, py, ((t + j as f64 * ts) / 40.0).min(1.0)),
+                yaw_rad: 0.0,
+            };
+        }
+        ALLOCATIONS.store(0, Ordering::Relaxed);
+        COUNTING.store(true, Ordering::Relaxed);
+        let out = cascade.step(t, &x, &refs);
+        COUNTING.store(false, Ordering::Relaxed);
+        let count = ALLOCATIONS.load(Ordering::Relaxed);
+        let diag = cascade.diagnostics();
+        for path in diag.path.iter().flatten() {
+            match path {
+                StepPath::Shortcut => shortcut_steps += 1,
+                StepPath::Qp(_) | StepPath::Fallback(_) => qp_steps += 1,
+            }
+        }
+        let solves = diag
+            .path
+            .iter()
+            .flatten()
+            .filter(|p| !matches!(p, StepPath::Shortcut))
+            .count() as u64;
+        // beyond clarabel's one timer entry per solve, nothing may allocate
+        if count > solves {
+            allocating_steps.push((k, count, solves));
+        }
+        if solves == 0 {
+            shortcut_only_steps += 1;
+        }
+        for _ in 0..100 {
+            x = rk4_step(&p, &x, &out.u, &Vector3::zeros(), ts / 100.0);
+        }
+    }
+    assert!(
+        qp_steps > 50 && shortcut_steps > 50 && shortcut_only_steps > 20,
+        "both paths exercised: {qp_steps} QP, {shortcut_steps} shortcut, {shortcut_only_steps} steps without a solve"
+    );
+    assert!(
+        allocating_steps.is_empty(),
+        "{} of 400 steps allocated beyond the solver's timer entry, first (step, allocations, solves): {:?}",
+        allocating_steps.len(),
+        allocating_steps.first()
+    );
+}
