@@ -1,1 +1,15 @@
 //! Process harness and a small MAVLink ground-station client.
+//!
+//! - [`procs`]: start `sitl-plant` and `autopilot` as real processes on free loopback ports, from
+//!   any program plus leading arguments (`target/<profile>/sitl-plant`, or `mpc-sitl plant`),
+//!   reading their `listening` lines; children are killed on drop.
+//! - [`client`]: an async ground station: heartbeats, commands with ACK and retries, mission
+//!   upload/download, parameters, telemetry watch and waits on vehicle time.
+//! - [`truth`]: the plant's truth log (CSV) for checks against ground truth.
+
+pub mod client;
+pub mod procs;
+pub mod truth;
+
+pub use client::{Client, ClientError, Item};
+pub use procs::{HarnessError, Program, Sitl, SitlOptions};

@@ -5,8 +5,8 @@
 
 use nalgebra::Vector3;
 
-/// Mean earth radius, m.
-pub const EARTH_RADIUS_M: f64 = 6_371_000.0;
+/// Mean earth radius, m (the shared one in `quad_model::geo`, so the plant's lat/lon and ours agree).
+pub const EARTH_RADIUS_M: f64 = quad_model::geo::EARTH_RADIUS_M;
 
 /// A geodetic position.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -19,28 +19,33 @@ pub struct GeoPoint {
     pub alt_amsl_m: f64,
 }
 
+impl GeoPoint {
+    fn shared(&self) -> quad_model::geo::GeoPoint {
+        quad_model::geo::GeoPoint {
+            lat_deg: self.lat_deg,
+            lon_deg: self.lon_deg,
+            alt_m: self.alt_amsl_m,
+        }
+    }
+}
+
 /// The local frame's anchor: the geodetic point of local ENU (0, 0, 0).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LocalOrigin(pub GeoPoint);
 
 impl LocalOrigin {
-    /// Geodetic point -> local ENU, m.
+    /// Geodetic point -> local ENU, m (the projection every process uses: `quad_model::geo`).
     pub fn to_enu(&self, p: &GeoPoint) -> Vector3<f64> {
-        let o = &self.0;
-        let north = (p.lat_deg - o.lat_deg).to_radians() * EARTH_RADIUS_M;
-        let east =
-            (p.lon_deg - o.lon_deg).to_radians() * EARTH_RADIUS_M * o.lat_deg.to_radians().cos();
-        Vector3::new(east, north, p.alt_amsl_m - o.alt_amsl_m)
+        p.shared().to_local_enu(&self.0.shared())
     }
 
     /// Local ENU, m -> geodetic point.
     pub fn to_geo(&self, enu_m: &Vector3<f64>) -> GeoPoint {
-        let o = &self.0;
+        let g = quad_model::geo::GeoPoint::from_local_enu(&self.0.shared(), enu_m);
         GeoPoint {
-            lat_deg: o.lat_deg + (enu_m.y / EARTH_RADIUS_M).to_degrees(),
-            lon_deg: o.lon_deg
-                + (enu_m.x / (EARTH_RADIUS_M * o.lat_deg.to_radians().cos())).to_degrees(),
-            alt_amsl_m: o.alt_amsl_m + enu_m.z,
+            lat_deg: g.lat_deg,
+            lon_deg: g.lon_deg,
+            alt_amsl_m: g.alt_m,
         }
     }
 }
@@ -84,7 +89,7 @@ mod tests {
             lat_deg: o.0.lat_deg + 1.0 / 60.0,
             ..o.0
         };
-        assert!((o.to_enu(&g).y - 1853.0).abs() < 5.0);
+        assert!((o.to_enu(&g).y - 1855.3).abs() < 5.0);
     }
 
     #[test]

@@ -261,6 +261,10 @@ impl Shell {
 
     fn on_plant(&mut self, buf: &[u8], from: SocketAddr) {
         let now = now_s(self.t0);
+        if from != self.plant_addr {
+            // Only the configured plant may drive the vehicle's clock and state.
+            return;
+        }
         for inb in wire::parse_datagram(buf) {
             let Ok(msg) = inb.msg else { continue };
             let state = match &msg {
@@ -296,7 +300,6 @@ impl Shell {
             if self.last_answered_usec == Some(s.time_usec) {
                 continue; // HIL_STATE_QUATERNION and ODOMETRY of the same instant: answer once
             }
-            self.plant_addr = from;
             if self.last_plant_s.is_none() || !self.v.prearm().plant_link_alive {
                 self.v.set_plant_alive(true);
             }

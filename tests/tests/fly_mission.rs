@@ -1,0 +1,151 @@
+//! End to end over real processes: the plant and the autopilot on free loopback ports, a MAVLink
+//! client that arms, takes off, uploads a mission, flies it (with RTL) and sees the vehicle land
+//! and disarm; then the plant's truth log is checked, not only the autopilot's telemetry.
+
+use mavlink::dialects::common::*;
+use quad_model::geo::GeoPoint;
+use sitl_harness::truth::TruthLog;
+use sitl_harness::{Program, Sitl, SitlOptions};
+use std::time::Duration;
+
+fn programs() -> (Program, Program) {
+    let exe = env!("CARGO_BIN_EXE_sitl-proc");
+    (
+        Program::new(exe, &["plant"]),
+        Program::new(exe, &["autopilot"]),
+    )
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn arm_takeoff_mission_rtl_land_against_truth() {
+    let (p, a) = programs();
+    let mut sitl = Sitl::start(SitlOptions::new(p, a))
+        .await
+        .expect("start processes");
+    let c = sitl.mavsdk_client().unwrap();
+    let hb = c
+        .wait_heartbeat(Duration::from_secs(10))
+        .await
+        .expect("heartbeat");
+    assert_eq!(hb.mavtype, MavType::MAV_TYPE_QUADROTOR);
+    assert_eq!(hb.autopilot, MavAutopilot::MAV_AUTOPILOT_PX4);
+
+    // Health as MAVSDK reads it: sensors present + healthy, PREARM healthy, home known.
+    c.wait_until(60.0, Duration::from_secs(20), "armable", |c| {
+        match c.latest(1) {
+            Some(MavMessage::SYS_STATUS(s)) => {
+                s.onboard_control_sensors_health.bits() & (1 | 2 | 4 | 32 | 268435456)
+                    == (1 | 2 | 4 | 32 | 268435456)
+            }
+            _ => false,
+        }
+    })
+    .await
+    .unwrap();
+    let h = c.home().await.expect("home");
+    let home = GeoPoint {
+        lat_deg: h.latitude as f64 * 1e-7,
+        lon_deg: h.longitude as f64 * 1e-7,
+        alt_m: h.altitude as f64 * 1e-3,
+    };
+
+    // AUTOPILOT_VERSION advertises MISSION_INT.
+    assert_eq!(
+        c.command_long(
+            MavCmd::MAV_CMD_REQUEST_MESSAGE,
+            [148.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+        )
+        .await
+        .unwrap(),
+        MavResult::MAV_RESULT_ACCEPTED
+    );
+    let caps = c
+        .wait_for(Duration::from_secs(2), "AUTOPILOT_VERSION", |r| {
+            match &r.msg {
+                MavMessage::AUTOPILOT_VERSION(v) => Some(v.capabilities.bits()),
+                _ => None,
+            }
+        })
+        .await;
+    assert!(caps.map(|c| c & 4 != 0).unwrap_or(false) || c.latest(148).is_some());
+
+    // Arm, take off to MIS_TAKEOFF_ALT, hold.
+    c.param_set("MIS_TAKEOFF_ALT", 3.0, MavParamType::MAV_PARAM_TYPE_REAL32)
+        .await
+        .unwrap();
+    c.arm().await.expect("arm");
+    c.takeoff().await.expect("takeoff");
+    c.wait_until(
+        60.0,
+        Duration::from_secs(60),
+        "takeoff to 3 m and hold",
+        |c| c.px4_mode() == Some((4, 3)) && c.relative_alt_m().map(|a| a > 2.6).unwrap_or(false),
+    )
+    .await
+    .unwrap();
+
+    // Upload, read back byte-exact, start via DO_SET_MODE 4/4 (what MAVSDK's start_mission sends).
+    let (items, wps) = sitl_tests::square_mission(&home);
+    c.upload_mission(&items)
+        .await
+        .unwrap()
+        .expect("mission accepted");
+    let back = c.download_mission().await.unwrap();
+    assert_eq!(back, items, "download returns the items as uploaded");
+    c.start_mission().await.expect("start mission");
+    c.wait_until(400.0, Duration::from_secs(120), "mission complete and disarmed", |c| {
+        let done = matches!(c.latest(42), Some(MavMessage::MISSION_CURRENT(m)) if m.mission_state == MissionState::MISSION_STATE_COMPLETE);
+        done && !c.armed()
+    })
+    .await
+    .unwrap();
+    assert_eq!(
+        c.reached(),
+        vec![0, 1, 2, 3, 4],
+        "MISSION_ITEM_REACHED for every item, in order"
+    );
+    match c.latest(245) {
+        Some(MavMessage::EXTENDED_SYS_STATE(e)) => {
+            assert_eq!(e.landed_state, MavLandedState::MAV_LANDED_STATE_ON_GROUND)
+        }
+        other => panic!("{other:?}"),
+    }
+
+    // Ground truth.
+    let path = sitl.stop().await;
+    let t = TruthLog::read(&path).expect("truth log");
+    assert!(t.len > 1000, "truth rows {}", t.len);
+    let (x, y, z) = (t.col("x"), t.col("y"), t.col("z"));
+    for (e, n, alt) in wps {
+        let closest = (0..t.len)
+            .map(|i| ((x[i] - e).powi(2) + (y[i] - n).powi(2) + (z[i] - alt).powi(2)).sqrt())
+            .fold(f64::INFINITY, f64::min);
+        assert!(
+            closest < 1.6,
+            "truth passed {closest:.2} m from waypoint ({e}, {n}, {alt})"
+        );
+    }
+    let zmax = z.iter().cloned().fold(0.0, f64::max);
+    assert!(
+        zmax > 4.5 && zmax < 6.0,
+        "RTL climbs to RTL_RETURN_ALT (5 m): max z {zmax}"
+    );
+    let last = t.len - 1;
+    assert!(
+        (x[last].powi(2) + y[last].powi(2)).sqrt() < 1.0,
+        "landed at home: ({}, {})",
+        x[last],
+        y[last]
+    );
+    assert_eq!(t.col("landed")[last], 1.0, "on the ground at the end");
+    assert_eq!(t.col("u1")[last], 0.0, "rotors off after auto-disarm");
+    let max_tilt = (0..t.len)
+        .map(|i| t.col("roll")[i].abs().max(t.col("pitch")[i].abs()))
+        .fold(0.0, f64::max);
+    assert!(max_tilt < 0.15, "max tilt {max_tilt} rad");
+    eprintln!(
+        "truth: {} rows, {:.1} s simulated, max z {zmax:.2} m, max tilt {max_tilt:.4} rad",
+        t.len,
+        t.col("t_s")[last]
+    );
+}
