@@ -146,6 +146,8 @@ pub struct Sitl {
     pub plant_link: SocketAddr,
     /// The plant's sim-control address.
     pub sim_control: SocketAddr,
+    /// The autopilot's plant-link local address.
+    pub autopilot_plant: SocketAddr,
     /// The autopilot's MAVSDK-link local address (it sends from here).
     pub autopilot_mavsdk: SocketAddr,
     /// The autopilot's GCS-link local address.
@@ -261,6 +263,8 @@ impl Sitl {
         let al = read_listening(&mut autopilot, "autopilot listening", "autopilot").await?;
         let autopilot_mavsdk = field(&al, "mavsdk")
             .ok_or_else(|| HarnessError::NoListeningLine("autopilot".into(), al.clone()))?;
+        let autopilot_plant = field(&al, "plant")
+            .ok_or_else(|| HarnessError::NoListeningLine("autopilot".into(), al.clone()))?;
         let autopilot_gcs = field(&al, "gcs")
             .ok_or_else(|| HarnessError::NoListeningLine("autopilot".into(), al.clone()))?;
         Ok(Self {
@@ -268,6 +272,7 @@ impl Sitl {
             autopilot,
             plant_link,
             sim_control,
+            autopilot_plant,
             autopilot_mavsdk,
             autopilot_gcs,
             mavsdk_sock: Some(mavsdk_sock),

@@ -34,7 +34,9 @@ impl TruthLog {
                 continue;
             }
             for (h, v) in header.iter().zip(vals) {
-                cols.get_mut(h).map(|c| c.push(v));
+                if let Some(c) = cols.get_mut(h) {
+                    c.push(v);
+                }
             }
             len += 1;
         }
