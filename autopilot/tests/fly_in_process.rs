@@ -240,3 +240,65 @@ fn disarm_in_air_is_refused_and_motors_stay_on() {
         "land then auto-disarm"
     );
 }
+
+#[test]
+fn gcs_link_loss_during_a_mission_follows_nav_dll_act() {
+    for (act, want) in [(0.0, State::Mission), (1.0, State::Rtl), (2.0, State::Land)] {
+        let mut params = ParamTable::new();
+        params.set("NAV_DLL_ACT", act, false).unwrap();
+        let mut v = Vehicle::new(params, ORIGIN);
+        let mut sim = Sim {
+            p: Params::nominal(),
+            x: State12::zeros(),
+            t_s: 0.0,
+        };
+        let mut notes = vec![];
+        run_until(&mut v, &mut sim, 0.2, &mut notes, |_, _| false);
+        v.store_mission(vec![
+            wp(0, 15.0, 0.0, 3.0, 0.0, 1.0),
+            wp(1, 15.0, 15.0, 3.0, 0.0, 1.0),
+        ])
+        .unwrap();
+        v.request(Request::Arm).unwrap();
+        v.request(Request::SetMode(NavMode::Mission)).unwrap();
+        run_until(&mut v, &mut sim, 15.0, &mut notes, |_, _| false);
+        assert_eq!(v.state(), State::Mission);
+        v.gcs_lost();
+        assert_eq!(v.state(), want, "NAV_DLL_ACT={act}");
+        if want != State::Mission {
+            assert!(
+                run_until(&mut v, &mut sim, 200.0, &mut notes, |v, _| !v.armed()),
+                "lands and disarms (act {act})"
+            );
+            assert!(sim.x[ix::Z] < 0.05);
+        }
+    }
+}
+
+#[test]
+fn plant_link_loss_stops_commanding() {
+    let mut v = Vehicle::new(ParamTable::new(), ORIGIN);
+    let mut sim = Sim {
+        p: Params::nominal(),
+        x: State12::zeros(),
+        t_s: 0.0,
+    };
+    let mut notes = vec![];
+    run_until(&mut v, &mut sim, 0.2, &mut notes, |_, _| false);
+    v.request(Request::Arm).unwrap();
+    v.request(Request::Takeoff { rel_alt_m: None }).unwrap();
+    run_until(&mut v, &mut sim, 5.0, &mut notes, |_, _| false);
+    v.set_plant_alive(false);
+    assert!(!v.armed());
+    assert_eq!(v.actuators(), quad_model::Input4::zeros());
+    assert!(
+        v.take_notes()
+            .iter()
+            .any(|n| matches!(n, Note::Text { severity: 2, .. })),
+        "critical STATUSTEXT"
+    );
+    assert!(
+        v.request(Request::Arm).is_err(),
+        "pre-arm fails without the plant"
+    );
+}

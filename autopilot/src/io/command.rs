@@ -335,3 +335,257 @@ fn set_message_interval(rates: &mut RateTable, now_s: f64, c: &Cmd) -> Reply {
         },
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::core::commander::State;
+    use crate::core::geo::GeoPoint;
+    use crate::params::ParamTable;
+
+    fn vehicle() -> Vehicle {
+        let mut v = Vehicle::new(
+            ParamTable::new(),
+            GeoPoint {
+                lat_deg: 46.5191,
+                lon_deg: 6.5668,
+                alt_amsl_m: 400.0,
+            },
+        );
+        v.on_state(0.0, quad_model::State12::zeros());
+        v
+    }
+
+    fn long(command: MavCmd, p: [f32; 7]) -> Cmd {
+        Cmd {
+            command,
+            p: [p[0], p[1], p[2], p[3]],
+            pos: Pos::Long([p[4], p[5], p[6]]),
+        }
+    }
+
+    const NAN7: [f32; 7] = [f32::NAN; 7];
+
+    #[test]
+    fn command_table() {
+        use MavCmd::*;
+        use MavResult::*;
+        let rows: Vec<(&str, Cmd, MavResult)> = vec![
+            (
+                "takeoff while disarmed",
+                long(MAV_CMD_NAV_TAKEOFF, NAN7),
+                MAV_RESULT_DENIED,
+            ),
+            (
+                "land while disarmed",
+                long(MAV_CMD_NAV_LAND, NAN7),
+                MAV_RESULT_DENIED,
+            ),
+            (
+                "arm with p1 = 2",
+                long(
+                    MAV_CMD_COMPONENT_ARM_DISARM,
+                    [2.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+                ),
+                MAV_RESULT_DENIED,
+            ),
+            (
+                "offboard mode",
+                long(MAV_CMD_DO_SET_MODE, [1.0, 6.0, 0.0, 0.0, 0.0, 0.0, 0.0]),
+                MAV_RESULT_DENIED,
+            ),
+            (
+                "mission without mission",
+                long(MAV_CMD_DO_SET_MODE, [1.0, 4.0, 4.0, 0.0, 0.0, 0.0, 0.0]),
+                MAV_RESULT_DENIED,
+            ),
+            (
+                "hold while disarmed (select)",
+                long(MAV_CMD_DO_SET_MODE, [1.0, 4.0, 3.0, 0.0, 0.0, 0.0, 0.0]),
+                MAV_RESULT_ACCEPTED,
+            ),
+            (
+                "speed NaN",
+                long(MAV_CMD_DO_CHANGE_SPEED, NAN7),
+                MAV_RESULT_DENIED,
+            ),
+            (
+                "speed 5",
+                long(
+                    MAV_CMD_DO_CHANGE_SPEED,
+                    [1.0, 5.0, -1.0, 0.0, 0.0, 0.0, 0.0],
+                ),
+                MAV_RESULT_ACCEPTED,
+            ),
+            (
+                "request home",
+                long(
+                    MAV_CMD_REQUEST_MESSAGE,
+                    [242.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+                ),
+                MAV_RESULT_ACCEPTED,
+            ),
+            (
+                "request version",
+                long(
+                    MAV_CMD_REQUEST_MESSAGE,
+                    [148.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+                ),
+                MAV_RESULT_ACCEPTED,
+            ),
+            (
+                "request available modes",
+                long(
+                    MAV_CMD_REQUEST_MESSAGE,
+                    [435.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+                ),
+                MAV_RESULT_UNSUPPORTED,
+            ),
+            (
+                "interval for a stream",
+                long(
+                    MAV_CMD_SET_MESSAGE_INTERVAL,
+                    [245.0, 1e6, 0.0, 0.0, 0.0, 0.0, 0.0],
+                ),
+                MAV_RESULT_ACCEPTED,
+            ),
+            (
+                "interval for a non-stream",
+                long(
+                    MAV_CMD_SET_MESSAGE_INTERVAL,
+                    [105.0, 1e6, 0.0, 0.0, 0.0, 0.0, 0.0],
+                ),
+                MAV_RESULT_UNSUPPORTED,
+            ),
+            (
+                "reposition on the ground",
+                long(MAV_CMD_DO_REPOSITION, NAN7),
+                MAV_RESULT_DENIED,
+            ),
+            (
+                "servo",
+                long(MAV_CMD_DO_SET_SERVO, [1.0, 1500.0, 0.0, 0.0, 0.0, 0.0, 0.0]),
+                MAV_RESULT_UNSUPPORTED,
+            ),
+            (
+                "arm",
+                long(
+                    MAV_CMD_COMPONENT_ARM_DISARM,
+                    [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+                ),
+                MAV_RESULT_ACCEPTED,
+            ),
+            (
+                "arm resend",
+                long(
+                    MAV_CMD_COMPONENT_ARM_DISARM,
+                    [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+                ),
+                MAV_RESULT_ACCEPTED,
+            ),
+            (
+                "rtl on the ground",
+                long(MAV_CMD_NAV_RETURN_TO_LAUNCH, NAN7),
+                MAV_RESULT_DENIED,
+            ),
+            (
+                "takeoff (NaN: MIS_TAKEOFF_ALT)",
+                long(MAV_CMD_NAV_TAKEOFF, NAN7),
+                MAV_RESULT_ACCEPTED,
+            ),
+            (
+                "takeoff resend",
+                long(MAV_CMD_NAV_TAKEOFF, NAN7),
+                MAV_RESULT_ACCEPTED,
+            ),
+            (
+                "disarm in the air",
+                long(
+                    MAV_CMD_COMPONENT_ARM_DISARM,
+                    [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+                ),
+                MAV_RESULT_DENIED,
+            ),
+            (
+                "reposition frame 3",
+                Cmd {
+                    command: MAV_CMD_DO_REPOSITION,
+                    p: [f32::NAN, 1.0, f32::NAN, f32::NAN],
+                    pos: Pos::Int(
+                        MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT,
+                        465191500,
+                        65668000,
+                        4.0,
+                    ),
+                },
+                MAV_RESULT_ACCEPTED,
+            ),
+            (
+                "reposition local frame",
+                Cmd {
+                    command: MAV_CMD_DO_REPOSITION,
+                    p: [f32::NAN; 4],
+                    pos: Pos::Int(MavFrame::MAV_FRAME_LOCAL_NED, 1, 1, 4.0),
+                },
+                MAV_RESULT_COMMAND_UNSUPPORTED_MAV_FRAME,
+            ),
+            (
+                "forced disarm",
+                long(
+                    MAV_CMD_COMPONENT_ARM_DISARM,
+                    [0.0, 21196.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+                ),
+                MAV_RESULT_ACCEPTED,
+            ),
+        ];
+        let mut v = vehicle();
+        let mut rates = RateTable::new();
+        for (what, c, want) in rows {
+            let r = handle(&mut v, &mut rates, 0.0, &c);
+            assert_eq!(r.result, want, "{what}: {:?}", r.text);
+            if want != MAV_RESULT_ACCEPTED && want != MAV_RESULT_UNSUPPORTED {
+                assert!(r.text.is_some(), "{what}: a refusal says why");
+            }
+        }
+        assert_eq!(v.state(), State::Disarmed);
+        assert_eq!(rates.interval_us(245), Some(1_000_000));
+    }
+
+    #[test]
+    fn takeoff_altitude_sources() {
+        let mut v = vehicle();
+        let mut rates = RateTable::new();
+        v.params.set("MIS_TAKEOFF_ALT", 4.0, false).unwrap();
+        handle(
+            &mut v,
+            &mut rates,
+            0.0,
+            &long(
+                MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
+                [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+            ),
+        );
+        // Relative 6 m from a generic client.
+        let r = handle(
+            &mut v,
+            &mut rates,
+            0.0,
+            &long(
+                MavCmd::MAV_CMD_NAV_TAKEOFF,
+                [f32::NAN, 0.0, 0.0, f32::NAN, f32::NAN, f32::NAN, 6.0],
+            ),
+        );
+        assert_eq!(r.result, MavResult::MAV_RESULT_ACCEPTED);
+        // AMSL far out of range is refused.
+        let r = handle(
+            &mut v,
+            &mut rates,
+            0.0,
+            &long(
+                MavCmd::MAV_CMD_NAV_TAKEOFF,
+                [f32::NAN, 0.0, 0.0, f32::NAN, f32::NAN, f32::NAN, 9000.0],
+            ),
+        );
+        assert_eq!(r.result, MavResult::MAV_RESULT_DENIED);
+    }
+}

@@ -525,3 +525,312 @@ impl MissionProtocol {
         out
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::core::geo::GeoPoint;
+    use crate::params::ParamTable;
+
+    const GCS: Peer = Peer {
+        link: 0,
+        sysid: 245,
+        compid: 190,
+    };
+    const HOME: GeoPoint = GeoPoint {
+        lat_deg: 46.5191,
+        lon_deg: 6.5668,
+        alt_amsl_m: 400.0,
+    };
+
+    fn vehicle() -> Vehicle {
+        let mut v = Vehicle::new(ParamTable::new(), HOME);
+        v.on_state(0.0, quad_model::State12::zeros());
+        v
+    }
+
+    fn count(n: u16, t: MavMissionType) -> MavMessage {
+        MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
+            count: n,
+            target_system: 1,
+            target_component: 1,
+            mission_type: t,
+            opaque_id: 0,
+        })
+    }
+
+    fn item(seq: u16, lat_off: f64, alt: f32) -> MavMessage {
+        MavMessage::MISSION_ITEM_INT(MISSION_ITEM_INT_DATA {
+            param1: 0.0,
+            param2: 1.0,
+            param3: 0.0,
+            param4: f32::NAN,
+            x: ((HOME.lat_deg + lat_off) * 1e7) as i32,
+            y: (HOME.lon_deg * 1e7) as i32,
+            z: alt,
+            seq,
+            command: MavCmd::MAV_CMD_NAV_WAYPOINT,
+            target_system: 1,
+            target_component: 1,
+            frame: MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT,
+            current: (seq == 0) as u8,
+            autocontinue: 1,
+            mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+        })
+    }
+
+    fn acks(out: &[Out]) -> Vec<MavMissionResult> {
+        out.iter()
+            .filter_map(|o| match o {
+                Out::Send(_, MavMessage::MISSION_ACK(a)) => Some(a.mavtype),
+                _ => None,
+            })
+            .collect()
+    }
+
+    fn requests(out: &[Out]) -> Vec<u16> {
+        out.iter()
+            .filter_map(|o| match o {
+                Out::Send(_, MavMessage::MISSION_REQUEST_INT(r)) => Some(r.seq),
+                _ => None,
+            })
+            .collect()
+    }
+
+    fn upload(p: &mut MissionProtocol, v: &mut Vehicle, items: &[MavMessage]) -> Vec<Out> {
+        let mut all = p
+            .on_message(
+                0.0,
+                GCS,
+                &count(items.len() as u16, MavMissionType::MAV_MISSION_TYPE_MISSION),
+                v,
+            )
+            .unwrap();
+        for it in items {
+            all.extend(p.on_message(0.1, GCS, it, v).unwrap());
+        }
+        all
+    }
+
+    #[test]
+    fn upload_then_download_is_byte_exact() {
+        let (mut p, mut v) = (MissionProtocol::default(), vehicle());
+        let items = [item(0, 0.0001, 5.0), item(1, 0.0002, 6.0)];
+        let out = upload(&mut p, &mut v, &items);
+        assert_eq!(requests(&out), vec![0, 1]);
+        assert_eq!(acks(&out), vec![MavMissionResult::MAV_MISSION_ACCEPTED]);
+        assert_eq!(v.mission().len(), 2);
+        // Download.
+        let list = MavMessage::MISSION_REQUEST_LIST(MISSION_REQUEST_LIST_DATA {
+            target_system: 1,
+            target_component: 1,
+            mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+        });
+        let out = p.on_message(1.0, GCS, &list, &mut v).unwrap();
+        assert!(matches!(&out[0], Out::Send(_, MavMessage::MISSION_COUNT(c)) if c.count == 2));
+        for (seq, sent) in items.iter().enumerate() {
+            let req = MavMessage::MISSION_REQUEST_INT(MISSION_REQUEST_INT_DATA {
+                seq: seq as u16,
+                target_system: 1,
+                target_component: 1,
+                mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+            });
+            let out = p.on_message(1.1, GCS, &req, &mut v).unwrap();
+            let (
+                Out::Send(_, MavMessage::MISSION_ITEM_INT(got)),
+                MavMessage::MISSION_ITEM_INT(want),
+            ) = (&out[0], sent)
+            else {
+                panic!("{out:?}")
+            };
+            assert_eq!(raw_from_int(got), raw_from_int(want), "item {seq}");
+        }
+    }
+
+    #[test]
+    fn refused_item_leaves_the_stored_mission_unchanged() {
+        let (mut p, mut v) = (MissionProtocol::default(), vehicle());
+        upload(&mut p, &mut v, &[item(0, 0.0001, 5.0)]);
+        let id = v.mission().id();
+        let table: Vec<(&str, MavMessage, MavMissionResult)> = vec![
+            (
+                "NaN altitude",
+                item(1, 0.0, f32::NAN),
+                MavMissionResult::MAV_MISSION_INVALID_PARAM7,
+            ),
+            (
+                "latitude 91",
+                {
+                    let MavMessage::MISSION_ITEM_INT(mut m) = item(1, 0.0, 5.0) else {
+                        unreachable!()
+                    };
+                    m.x = 910_000_000;
+                    MavMessage::MISSION_ITEM_INT(m)
+                },
+                MavMissionResult::MAV_MISSION_INVALID_PARAM5_X,
+            ),
+            (
+                "too far",
+                item(1, 0.5, 5.0),
+                MavMissionResult::MAV_MISSION_INVALID_PARAM5_X,
+            ),
+            (
+                "local frame",
+                {
+                    let MavMessage::MISSION_ITEM_INT(mut m) = item(1, 0.0, 5.0) else {
+                        unreachable!()
+                    };
+                    m.frame = MavFrame::MAV_FRAME_LOCAL_NED;
+                    MavMessage::MISSION_ITEM_INT(m)
+                },
+                MavMissionResult::MAV_MISSION_UNSUPPORTED_FRAME,
+            ),
+            (
+                "unsupported command",
+                {
+                    let MavMessage::MISSION_ITEM_INT(mut m) = item(1, 0.0, 5.0) else {
+                        unreachable!()
+                    };
+                    m.command = MavCmd::MAV_CMD_DO_SET_SERVO;
+                    MavMessage::MISSION_ITEM_INT(m)
+                },
+                MavMissionResult::MAV_MISSION_UNSUPPORTED,
+            ),
+        ];
+        for (what, bad, want) in table {
+            let out = upload(&mut p, &mut v, &[item(0, 0.0002, 5.0), bad]);
+            assert_eq!(acks(&out), vec![want], "{what}");
+            assert!(
+                out.iter()
+                    .any(|o| matches!(o, Out::Text(_, t) if t.contains("refused"))),
+                "{what}: STATUSTEXT says why"
+            );
+            assert_eq!(v.mission().id(), id, "{what}: stored mission unchanged");
+            assert_eq!(v.mission().len(), 1);
+            assert!(!p.busy());
+        }
+    }
+
+    #[test]
+    fn timeouts_re_request_then_give_up() {
+        let (mut p, mut v) = (MissionProtocol::default(), vehicle());
+        p.on_message(
+            0.0,
+            GCS,
+            &count(2, MavMissionType::MAV_MISSION_TYPE_MISSION),
+            &mut v,
+        )
+        .unwrap();
+        p.on_message(0.1, GCS, &item(0, 0.0001, 5.0), &mut v)
+            .unwrap();
+        let mut re = vec![];
+        let mut t = 0.1;
+        while p.busy() && t < 10.0 {
+            t += 0.05;
+            re.extend(p.on_tick(t));
+        }
+        assert_eq!(
+            requests(&re),
+            vec![1; MAX_RETRIES as usize],
+            "re-requests the missing item"
+        );
+        assert_eq!(
+            acks(&re),
+            vec![MavMissionResult::MAV_MISSION_OPERATION_CANCELLED]
+        );
+        assert!(v.mission().is_empty(), "nothing stored");
+    }
+
+    #[test]
+    fn duplicates_and_resent_count_are_tolerated() {
+        let (mut p, mut v) = (MissionProtocol::default(), vehicle());
+        let c = count(2, MavMissionType::MAV_MISSION_TYPE_MISSION);
+        assert_eq!(
+            requests(&p.on_message(0.0, GCS, &c, &mut v).unwrap()),
+            vec![0]
+        );
+        assert_eq!(
+            requests(&p.on_message(0.5, GCS, &c, &mut v).unwrap()),
+            vec![0],
+            "resent COUNT: request 0 again"
+        );
+        assert_eq!(
+            requests(
+                &p.on_message(0.6, GCS, &item(0, 0.0001, 5.0), &mut v)
+                    .unwrap()
+            ),
+            vec![1]
+        );
+        assert_eq!(
+            requests(
+                &p.on_message(0.7, GCS, &item(0, 0.0001, 5.0), &mut v)
+                    .unwrap()
+            ),
+            vec![1],
+            "duplicate item"
+        );
+        let out = p
+            .on_message(0.8, GCS, &item(1, 0.0002, 5.0), &mut v)
+            .unwrap();
+        assert_eq!(acks(&out), vec![MavMissionResult::MAV_MISSION_ACCEPTED]);
+        // Our ACK got lost: the last item is resent, we ACK again.
+        let out = p
+            .on_message(1.3, GCS, &item(1, 0.0002, 5.0), &mut v)
+            .unwrap();
+        assert_eq!(acks(&out), vec![MavMissionResult::MAV_MISSION_ACCEPTED]);
+    }
+
+    #[test]
+    fn fence_rally_clear_and_set_current() {
+        let (mut p, mut v) = (MissionProtocol::default(), vehicle());
+        for t in [
+            MavMissionType::MAV_MISSION_TYPE_FENCE,
+            MavMissionType::MAV_MISSION_TYPE_RALLY,
+        ] {
+            let list = MavMessage::MISSION_REQUEST_LIST(MISSION_REQUEST_LIST_DATA {
+                target_system: 1,
+                target_component: 1,
+                mission_type: t,
+            });
+            let out = p.on_message(0.0, GCS, &list, &mut v).unwrap();
+            assert!(
+                matches!(&out[0], Out::Send(_, MavMessage::MISSION_COUNT(c)) if c.count == 0 && c.mission_type == t)
+            );
+            assert_eq!(
+                acks(&p.on_message(0.0, GCS, &count(0, t), &mut v).unwrap()),
+                vec![MavMissionResult::MAV_MISSION_ACCEPTED]
+            );
+            assert_eq!(
+                acks(&p.on_message(0.0, GCS, &count(3, t), &mut v).unwrap()),
+                vec![MavMissionResult::MAV_MISSION_UNSUPPORTED]
+            );
+        }
+        upload(
+            &mut p,
+            &mut v,
+            &[item(0, 0.0001, 5.0), item(1, 0.0002, 5.0)],
+        );
+        let sc = |seq| {
+            MavMessage::MISSION_SET_CURRENT(MISSION_SET_CURRENT_DATA {
+                seq,
+                target_system: 1,
+                target_component: 1,
+            })
+        };
+        p.on_message(0.0, GCS, &sc(1), &mut v).unwrap();
+        assert_eq!(v.mission_current(), 1);
+        let out = p.on_message(0.0, GCS, &sc(9), &mut v).unwrap();
+        assert!(matches!(&out[0], Out::Text(..)));
+        assert_eq!(v.mission_current(), 1);
+        let clear = MavMessage::MISSION_CLEAR_ALL(MISSION_CLEAR_ALL_DATA {
+            target_system: 1,
+            target_component: 1,
+            mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+        });
+        assert_eq!(
+            acks(&p.on_message(0.0, GCS, &clear, &mut v).unwrap()),
+            vec![MavMissionResult::MAV_MISSION_ACCEPTED]
+        );
+        assert!(v.mission().is_empty());
+    }
+}
