@@ -336,3 +336,20 @@ mod tests {
         let _ = std::fs::remove_dir_all(&dir);
     }
 }
+
+#[cfg(test)]
+mod doc_tests {
+    #[test]
+    fn every_parameter_is_documented() {
+        let doc =
+            std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../docs/mavlink.md"))
+                .unwrap();
+        for d in super::defs::DEFS {
+            assert!(
+                doc.contains(&format!("| `{}` |", d.name)),
+                "{} missing from docs/mavlink.md",
+                d.name
+            );
+        }
+    }
+}
