@@ -120,6 +120,8 @@ pub struct SitlOptions {
     pub truth_log: Option<PathBuf>,
     /// Instance (system id 1 + K).
     pub instance: u8,
+    /// The autopilot's parameter file (None: a fresh one in the temp dir).
+    pub params_file: Option<PathBuf>,
 }
 
 impl SitlOptions {
@@ -132,6 +134,7 @@ impl SitlOptions {
             autopilot_args: vec![],
             truth_log: None,
             instance: 0,
+            params_file: None,
         }
     }
 }
@@ -234,7 +237,10 @@ impl Sitl {
             .ok_or_else(|| HarnessError::NoListeningLine("plant".into(), pl.clone()))?;
         let sim_control = field(&pl, "sim_control")
             .ok_or_else(|| HarnessError::NoListeningLine("plant".into(), pl.clone()))?;
-        let params_dir = temp_path("params");
+        let params_file = opts
+            .params_file
+            .clone()
+            .unwrap_or_else(|| temp_path("params").join("params.toml"));
         let mut aargs: Vec<String> = vec![
             "--instance".into(),
             opts.instance.to_string(),
@@ -249,7 +255,7 @@ impl Sitl {
             "--gcs-bind".into(),
             "127.0.0.1:0".into(),
             "--params-file".into(),
-            params_dir.join("params.toml").display().to_string(),
+            params_file.display().to_string(),
         ];
         aargs.extend(opts.autopilot_args.iter().cloned());
         let mut autopilot =
