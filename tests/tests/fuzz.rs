@@ -301,3 +301,70 @@ async fn hostile_input_on_every_port_then_fly() {
     assert!(zmax > 1.8 && zmax < 2.5, "truth altitude {zmax}");
     assert_eq!(t.col("landed")[t.len - 1], 1.0);
 }
+
+/// Read raw datagrams until a COMMAND_ACK (id 77) for `command` arrives; its result byte.
+async fn raw_ack(sock: &UdpSocket, command: u16) -> Option<u8> {
+    let mut buf = vec![0u8; 2048];
+    let deadline = tokio::time::Instant::now() + Duration::from_secs(3);
+    while let Ok(Ok((n, _))) = tokio::time::timeout_at(deadline, sock.recv_from(&mut buf)).await {
+        let mut r = mavlink::MavlinkReader::new(&buf[..n]);
+        while let Ok(raw) = r.read_any_raw_message::<MavMessage>() {
+            let p = raw.payload();
+            if raw.message_id() == 77 && p.len() >= 2 && u16::from_le_bytes([p[0], p[1]]) == command
+            {
+                return Some(p.get(2).copied().unwrap_or(0));
+            }
+        }
+    }
+    None
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn unknown_command_ids_and_set_mode_get_a_command_ack() {
+    let (p, a) = programs();
+    let mut sitl = Sitl::start(SitlOptions::new(p, a)).await.expect("start");
+    let sock = sitl.gcs_sock.take().unwrap();
+    let to = sitl.autopilot_gcs;
+    // A command id no dialect knows: COMMAND_ACK UNSUPPORTED (3) carrying that id.
+    sock.send_to(&unknown_command(31999), to).await.unwrap();
+    assert_eq!(raw_ack(&sock, 31999).await, Some(3));
+    // SET_MODE (QGC's way) to Hold: answered as command 11, ACCEPTED (0).
+    #[allow(deprecated)]
+    let m = MavMessage::SET_MODE(SET_MODE_DATA {
+        custom_mode: (4 << 16) | (3 << 24),
+        target_system: 1,
+        base_mode: MavModeFlag::MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
+    });
+    sock.send_to(&frame(245, 1, &m), to).await.unwrap();
+    assert_eq!(raw_ack(&sock, 11).await, Some(0));
+    // SET_MODE to offboard: DENIED (2).
+    #[allow(deprecated)]
+    let m = MavMessage::SET_MODE(SET_MODE_DATA {
+        custom_mode: 6 << 16,
+        target_system: 1,
+        base_mode: MavModeFlag::MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
+    });
+    sock.send_to(&frame(245, 2, &m), to).await.unwrap();
+    assert_eq!(raw_ack(&sock, 11).await, Some(2));
+    // MAVLink 1 frames are accepted too (pymavlink before it hears v2): a v1 COMMAND_LONG.
+    let cl = MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+        command: MavCmd::MAV_CMD_REQUEST_MESSAGE,
+        param1: 148.0,
+        target_system: 1,
+        target_component: 0,
+        ..Default::default()
+    });
+    let mut v1 = vec![];
+    let _ = mavlink::write_v1_msg(
+        &mut v1,
+        MavHeader {
+            system_id: 255,
+            component_id: 190,
+            sequence: 0,
+        },
+        &cl,
+    );
+    sock.send_to(&v1, to).await.unwrap();
+    assert_eq!(raw_ack(&sock, 512).await, Some(0));
+    sitl.stop().await;
+}
