@@ -302,3 +302,40 @@ fn plant_link_loss_stops_commanding() {
         "pre-arm fails without the plant"
     );
 }
+
+#[test]
+fn weight_change_in_flight_rebuilds_off_the_loop_and_keeps_flying() {
+    let mut v = Vehicle::new(ParamTable::new(), ORIGIN);
+    let mut sim = Sim {
+        p: Params::nominal(),
+        x: State12::zeros(),
+        t_s: 0.0,
+    };
+    let mut notes = vec![];
+    run_until(&mut v, &mut sim, 0.2, &mut notes, |_, _| false);
+    v.request(Request::Arm).unwrap();
+    v.request(Request::Takeoff {
+        rel_alt_m: Some(2.0),
+    })
+    .unwrap();
+    assert!(run_until(&mut v, &mut sim, 40.0, &mut notes, |v, _| v
+        .state()
+        == State::Hold));
+    v.params.set("MPC_RZ", 5.0, true).unwrap();
+    run_until(&mut v, &mut sim, 1.0, &mut notes, |_, _| false);
+    let cfg = v.take_rebuild_request().expect("a rebuild is requested");
+    assert!(v.take_rebuild_request().is_none(), "requested once");
+    assert_eq!(cfg.r[2], 5.0);
+    // The old controller flies while the new one is built.
+    run_until(&mut v, &mut sim, 2.0, &mut notes, |_, _| false);
+    assert!((sim.x[ix::Z] - 2.0).abs() < 0.3);
+    let built = autopilot::control::Cascade::new(&cfg);
+    v.install_cascade(cfg, built);
+    run_until(&mut v, &mut sim, 10.0, &mut notes, |_, _| false);
+    assert!((sim.x[ix::Z] - 2.0).abs() < 0.3, "z {}", sim.x[ix::Z]);
+    assert!(v
+        .take_notes()
+        .iter()
+        .chain(notes.iter())
+        .any(|n| matches!(n, Note::Text { text, .. } if text.contains("rebuilt"))));
+}

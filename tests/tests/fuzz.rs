@@ -325,6 +325,12 @@ async fn unknown_command_ids_and_set_mode_get_a_command_ack() {
     let mut sitl = Sitl::start(SitlOptions::new(p, a)).await.expect("start");
     let sock = sitl.gcs_sock.take().unwrap();
     let to = sitl.autopilot_gcs;
+    // Wait for the first heartbeat on the raw socket (the autopilot sends first).
+    let mut buf = [0u8; 512];
+    tokio::time::timeout(Duration::from_secs(10), sock.recv_from(&mut buf))
+        .await
+        .expect("first datagram")
+        .unwrap();
     // A command id no dialect knows: COMMAND_ACK UNSUPPORTED (3) carrying that id.
     sock.send_to(&unknown_command(31999), to).await.unwrap();
     assert_eq!(raw_ack(&sock, 31999).await, Some(3));

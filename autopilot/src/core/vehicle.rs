@@ -159,6 +159,8 @@ pub struct Vehicle {
     notes: Vec<Note>,
     pending_takeoff_alt: Option<f64>,
     pending_reposition: Option<Target>,
+    wanted_config: Option<CascadeConfig>,
+    rebuild_requested: bool,
 }
 
 impl Vehicle {
@@ -193,6 +195,8 @@ impl Vehicle {
             notes: vec![],
             pending_takeoff_alt: None,
             pending_reposition: None,
+            wanted_config: None,
+            rebuild_requested: false,
         };
         v.rebuild_if_needed();
         v
@@ -258,24 +262,22 @@ impl Vehicle {
         }
         self.params_gen = self.params.generation();
         let cfg = Self::cascade_config(&self.params);
-        if self
+        let same = self
             .cascade
             .as_ref()
             .map(|c| c.config() == &cfg)
-            .unwrap_or(false)
-        {
-            return;
-        }
-        match Cascade::new(&cfg) {
-            Ok(c) => {
-                self.cascade = Some(c);
-                self.cascade_error = None;
-            }
-            Err(e) => {
-                // Keep flying the previous controller if there is one.
-                self.note(3, format!("controller rebuild failed: {e}"));
-                self.cascade_error = Some(e.to_string());
-            }
+            .unwrap_or(false);
+        if same {
+            self.wanted_config = None;
+        } else if self.cascade.is_none() {
+            // First build: synchronous (before the shell reports "listening").
+            let r = Cascade::new(&cfg);
+            self.install_cascade(cfg, r);
+        } else {
+            // Building takes seconds (terminal sets): the shell builds it off the loop and
+            // hands it back with `install_cascade`; the old controller flies meanwhile.
+            self.wanted_config = Some(cfg);
+            self.rebuild_requested = false;
         }
         let want_nl = self.params.get("MPC_CONTROLLER") as u8 == 1;
         if want_nl && !self.nmpc_warned {
@@ -288,6 +290,57 @@ impl Vehicle {
         }
         if !want_nl {
             self.nmpc_warned = false;
+        }
+    }
+
+    /// A controller configuration to build off the loop (once per change), if any.
+    pub fn take_rebuild_request(&mut self) -> Option<CascadeConfig> {
+        if self.rebuild_requested {
+            return None;
+        }
+        self.rebuild_requested = true;
+        self.wanted_config.clone()
+    }
+
+    /// Install a controller built for `cfg` (stale builds, for a configuration that has since
+    /// changed again, are dropped). A failed build keeps the previous controller.
+    pub fn install_cascade(
+        &mut self,
+        cfg: CascadeConfig,
+        built: Result<Cascade, crate::control::ControlError>,
+    ) {
+        if let Some(w) = &self.wanted_config {
+            if *w != cfg {
+                return;
+            }
+        }
+        self.wanted_config = None;
+        match built {
+            Ok(mut c) => {
+                if let Some(x) = &self.x {
+                    c.reset(x);
+                }
+                if self.cascade.is_some() {
+                    self.note(6, "controller rebuilt with the new parameters".into());
+                }
+                self.cascade = Some(c);
+                self.cascade_error = None;
+            }
+            Err(e) => {
+                self.note(
+                    3,
+                    format!("controller rebuild failed, keeping the previous one: {e}"),
+                );
+                self.cascade_error = Some(e.to_string());
+            }
+        }
+    }
+
+    /// Build a pending controller now, on this thread (in-process use without a shell).
+    pub fn rebuild_now(&mut self) {
+        if let Some(cfg) = self.wanted_config.clone() {
+            let r = Cascade::new(&cfg);
+            self.install_cascade(cfg, r);
         }
     }
 

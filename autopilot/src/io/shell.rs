@@ -102,6 +102,9 @@ pub async fn run(cfg: Config, shutdown: impl Future<Output = ()>) -> Result<(), 
             .set(n, *val, false)
             .map_err(|e| RunError::Param(e.to_string()))?;
     }
+    // Build the controllers before binding: "listening" means ready to fly.
+    let cap = params.get("BAT_CAPACITY");
+    let vehicle = Vehicle::new(params, cfg.origin);
     let plant = UdpSocket::bind(cfg.plant_bind)
         .await
         .map_err(|source| RunError::Bind {
@@ -132,10 +135,9 @@ pub async fn run(cfg: Config, shutdown: impl Future<Output = ()>) -> Result<(), 
     );
     use std::io::Write;
     let _ = std::io::stdout().flush();
-    let cap = params.get("BAT_CAPACITY");
     let mut sh = Shell {
         id,
-        v: Vehicle::new(params, cfg.origin),
+        v: vehicle,
         links,
         plant,
         plant_addr: cfg.plant,
@@ -159,9 +161,21 @@ pub async fn run(cfg: Config, shutdown: impl Future<Output = ()>) -> Result<(), 
     let mut b0 = vec![0u8; 2048];
     let mut b1 = vec![0u8; 2048];
     tokio::pin!(shutdown);
+    let (built_tx, mut built_rx) = tokio::sync::mpsc::unbounded_channel();
     loop {
+        if let Some(cfg) = sh.v.take_rebuild_request() {
+            let tx = built_tx.clone();
+            tokio::task::spawn_blocking(move || {
+                let r = crate::control::Cascade::new(&cfg);
+                let _ = tx.send((cfg, r));
+            });
+        }
         tokio::select! {
             _ = &mut shutdown => break,
+            Some((cfg, r)) = built_rx.recv() => {
+                sh.v.install_cascade(cfg, r);
+                sh.flush_notes();
+            }
             r = sh.plant.recv_from(&mut pbuf) => if let Ok((n, from)) = r { sh.on_plant(&pbuf[..n], from) },
             r = sh.links[0].sock.recv_from(&mut b0) => if let Ok((n, from)) = r { sh.on_gcs(0, &b0[..n], from) },
             r = sh.links[1].sock.recv_from(&mut b1) => if let Ok((n, from)) = r { sh.on_gcs(1, &b1[..n], from) },
