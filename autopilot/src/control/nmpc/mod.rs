@@ -1,1 +1,140 @@
-//! Nonlinear MPC (real-time iterations on the full model).
+//! Nonlinear MPC on the full 12-state model, solved by real-time iterations (SQP-RTI).
+//!
+//! One sparse QP per control period, linearised along the shifted previous solution with the
+//! exact Jacobian of the RK4 step, solved by clarabel. The work is split as acados does:
+//! [`Nmpc::prepare`] (linearise, update the QP) runs before the state estimate arrives and
+//! [`Nmpc::feedback`] (set the initial state, solve) after it, so the latency from estimate to
+//! command is only the feedback phase.
+//!
+//! [`Switcher`] owns the linear [`Cascade`](super::Cascade) and the NMPC, selects one by a
+//! parameter (`MPC_CONTROLLER` 0 / 1), falls back to the cascade for any step whose QP failed, and
+//! makes every change of the commanding controller bumpless.
+//!
+//! # Files
+//! - [`model`]: RK4 step over one period and its analytic Jacobian.
+//! - [`qp`]: variable / row layout and the fixed CSC sparsity.
+//! - [`rti`]: the [`Nmpc`] itself.
+//! - [`observer`]: the minimal force-disturbance estimate used while the cascade's is absent.
+//! - [`sim`]: in-process flights on the nonlinear plant for tests, figures and benchmarks.
+//! - [`switcher`]: [`Switcher`], the linear / nonlinear selection and bumpless transfer.
+
+pub mod model;
+pub mod observer;
+pub mod qp;
+pub mod rti;
+pub mod sim;
+pub mod switcher;
+
+pub use observer::DisturbanceObserver;
+pub use rti::{Nmpc, NmpcOutput, NmpcStatus};
+pub use switcher::{ControllerKind, Source, Switcher, SwitcherConfig, SwitcherOutput};
+
+use nalgebra::Vector3;
+
+/// Tuning and structure of the NMPC. Everything is fixed at [`Nmpc::new`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct NmpcConfig {
+    /// Control period, s.
+    pub ts_s: f64,
+    /// Horizon N in input moves (N+1 state nodes).
+    pub horizon: usize,
+    /// RK4 sub-steps per period in the prediction model.
+    pub substeps: usize,
+    /// Diagonal state weights in the model's state order (`quad_model::ix`).
+    pub q_diag: [f64; 12],
+    /// Weight on each rotor's deviation from the (disturbance-corrected) hover input.
+    pub r: f64,
+    /// Weight on the change of each rotor input from one period to the next (including from the
+    /// last applied command to the first move, which keeps switching bumpless).
+    pub r_rate: f64,
+    /// Scale of the terminal cost, the LQR cost-to-go of the hover linearisation.
+    pub terminal_scale: f64,
+    /// Soft limit on |roll| and |pitch|, rad (`None`: no limit, no slack variables).
+    pub tilt_limit_rad: Option<f64>,
+    /// Linear and quadratic weights of the tilt slack.
+    pub tilt_slack_weights: (f64, f64),
+    /// Velocity reference from the reference positions' differences, each axis clamped to this
+    /// magnitude (m/s); `None` references zero velocity.
+    pub velocity_feedforward_max_m_s: Option<f64>,
+    /// Build the slew rows `|u_k - u_{k-1}| <= d` into the QP (8 (N-1) extra rows, about a
+    /// third more solve time), needed for [`Nmpc::set_slew_limit`] to constrain every move and
+    /// not only the first. The [`Switcher`] keeps a second instance with them for takeovers.
+    pub slew_constraints: bool,
+    /// clarabel's iterative refinement of each linear solve: it roughly halves the speed and
+    /// the RTI iterate does not need it (the next period re-linearises anyway).
+    pub iterative_refinement: bool,
+    /// Solver iteration cap.
+    pub max_iter: u32,
+    /// Solver wall-time limit per QP, s; must be below the period. `None` only for offline
+    /// evaluation (tests, figures): the result then does not depend on the machine's load.
+    pub time_limit_s: Option<f64>,
+    /// Solver feasibility and gap tolerance.
+    pub tolerance: f64,
+}
+
+impl Default for NmpcConfig {
+    fn default() -> Self {
+        let mut q = [0.0; 12];
+        q[quad_model::ix::WX] = 1.0;
+        q[quad_model::ix::WY] = 1.0;
+        q[quad_model::ix::WZ] = 1.0;
+        q[quad_model::ix::ROLL] = 5.0;
+        q[quad_model::ix::PITCH] = 5.0;
+        q[quad_model::ix::YAW] = 20.0;
+        q[quad_model::ix::VX] = 20.0;
+        q[quad_model::ix::VY] = 20.0;
+        q[quad_model::ix::VZ] = 20.0;
+        q[quad_model::ix::X] = 40.0;
+        q[quad_model::ix::Y] = 40.0;
+        q[quad_model::ix::Z] = 200.0;
+        Self {
+            ts_s: 0.1,
+            horizon: 50,
+            substeps: 1,
+            q_diag: q,
+            r: 2.0,
+            r_rate: 10.0,
+            terminal_scale: 1.0,
+            tilt_limit_rad: None,
+            tilt_slack_weights: (100.0, 1000.0),
+            velocity_feedforward_max_m_s: Some(1.0),
+            slew_constraints: false,
+            iterative_refinement: false,
+            max_iter: 50,
+            time_limit_s: Some(0.05),
+            tolerance: 1e-6,
+        }
+    }
+}
+
+/// External disturbance in the prediction model, from the cascade's (or our) estimator.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Disturbance {
+    /// Extra weight carried, kg, modelled as a downward force `extra_mass_kg * g` (a rotor bias
+    /// of -0.1 on every rotor is the same force: about 1.14 kg). `None`: no estimate yet.
+    pub extra_mass_kg: Option<f64>,
+    /// Horizontal force (ENU east, north), N, if an estimate exists.
+    pub force_xy_n: Option<[f64; 2]>,
+}
+
+impl Disturbance {
+    /// The world ENU force this disturbance applies in the model, N.
+    pub fn force_enu_n(&self, g_m_s2: f64) -> Vector3<f64> {
+        let [fx, fy] = self.force_xy_n.unwrap_or([0.0, 0.0]);
+        Vector3::new(fx, fy, -self.extra_mass_kg.unwrap_or(0.0) * g_m_s2)
+    }
+}
+
+/// Errors building the NMPC.
+#[derive(Debug, thiserror::Error)]
+pub enum NmpcError {
+    /// A configuration value is out of range.
+    #[error("invalid NMPC configuration: {0}")]
+    Config(String),
+    /// The terminal-cost Riccati equation did not converge.
+    #[error("terminal-cost Riccati equation did not converge")]
+    Riccati,
+    /// clarabel refused the problem at setup.
+    #[error("QP setup failed: {0}")]
+    Solver(String),
+}

@@ -1,0 +1,86 @@
+//! The NMPC against the linear cascade on the nonlinear plant (1 kHz RK4, ZOH per period).
+
+use autopilot::control::nmpc::sim::{
+    errors, fly, letters_cross_track_m, letters_reference, offline_config, segment_distance,
+    step_reference, FlightErrors, LogRow, Plant,
+};
+use autopilot::control::nmpc::{ControllerKind, Switcher};
+use autopilot::control::{Cascade, CascadeConfig};
+use nalgebra::Vector2;
+use quad_model::ix;
+
+const TS: f64 = 0.1;
+
+fn fly_linear(
+    plant: &mut Plant,
+    periods: usize,
+    reference: fn(f64) -> autopilot::control::RefPoint,
+) -> Vec<LogRow> {
+    let config = CascadeConfig::default();
+    let mut cascade = Cascade::new(&config).unwrap();
+    fly(plant, TS, config.horizon, periods, reference, |t, x, r| {
+        cascade.step(t, x, r).u
+    })
+}
+
+fn fly_nonlinear(
+    plant: &mut Plant,
+    horizon: usize,
+    periods: usize,
+    reference: fn(f64) -> autopilot::control::RefPoint,
+) -> (Vec<LogRow>, Switcher) {
+    let mut sw = Switcher::new(&offline_config(ControllerKind::Nonlinear, horizon)).unwrap();
+    let log = fly(plant, TS, horizon, periods, reference, |t, x, r| {
+        sw.step(t, x, r).u
+    });
+    (log, sw)
+}
+
+fn letters_errors(log: &[LogRow]) -> FlightErrors {
+    errors(log, letters_cross_track_m)
+}
+
+fn step_errors(log: &[LogRow]) -> FlightErrors {
+    let target = step_reference(0.0).pos_enu_m;
+    errors(log, |p| {
+        segment_distance(p, Vector2::zeros(), Vector2::new(target[0], target[1]))
+    })
+}
+
+#[test]
+fn nmpc_flies_the_letters_better_than_the_linear_cascade() {
+    let periods = 450;
+    let lin = letters_errors(&fly_linear(
+        &mut Plant::nominal(),
+        periods,
+        letters_reference,
+    ));
+    for horizon in [20, 50] {
+        let (log, sw) = fly_nonlinear(&mut Plant::nominal(), horizon, periods, letters_reference);
+        let nl = letters_errors(&log);
+        eprintln!(
+            "letters N={horizon}: nmpc {nl:?} linear {lin:?} stats {:?}",
+            sw.stats()
+        );
+        assert!(nl.cross_track_rms_m < lin.cross_track_rms_m);
+        assert!(nl.altitude_rms_m < lin.altitude_rms_m);
+        assert!(nl.u_range.0 >= 0.0 && nl.u_range.1 <= 1.5);
+        assert_eq!(sw.stats().fallbacks, 0);
+    }
+}
+
+#[test]
+fn nmpc_takes_the_2m_45deg_step_better_than_the_linear_cascade() {
+    let periods = 120;
+    let lin_log = fly_linear(&mut Plant::nominal(), periods, step_reference);
+    let lin = step_errors(&lin_log);
+    let (log, sw) = fly_nonlinear(&mut Plant::nominal(), 50, periods, step_reference);
+    let nl = step_errors(&log);
+    eprintln!("step: nmpc {nl:?} linear {lin:?} stats {:?}", sw.stats());
+    let last = log.last().unwrap();
+    eprintln!("final {:?}", last.x);
+    assert!(nl.cross_track_rms_m < lin.cross_track_rms_m);
+    assert!(nl.altitude_rms_m < lin.altitude_rms_m);
+    assert!(nl.u_range.0 >= 0.0 && nl.u_range.1 <= 1.5);
+    assert!((last.x[ix::YAW] - std::f64::consts::FRAC_PI_4).abs() < 0.02);
+}
