@@ -1,0 +1,50 @@
+#!/usr/bin/env bash
+# The Python client tests: real `mavsdk` (4.x and the classic 3.x gRPC API) and `pymavlink`
+# against the real `sitl-plant` and `autopilot` processes on free loopback ports.
+#
+#   scripts/python-tests.sh                 # build the binaries, set up the venvs, run pytest
+#   scripts/python-tests.sh -k square -x    # extra arguments go to pytest
+#
+# Needs Python >= 3.11 with venv + pip, and cargo. Creates (or reuses, while the pins are
+# unchanged) `.venv` from gcs-scripts/requirements.txt and `.venv-grpc` from
+# gcs-scripts/requirements-grpc.txt: mavsdk 4 took over the `mavsdk` import name, so the
+# classic API (mavsdk==3.17.4) used by unmodified old scripts lives in its own venv.
+# MPC_SITL_NO_BUILD=1 skips `cargo build`; MPC_SITL_BIN_DIR points at other binaries.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+root=$(pwd)
+
+py=${PYTHON:-}
+if [ -z "$py" ]; then
+    for c in python3.11 python3 python; do
+        if command -v "$c" >/dev/null 2>&1; then py=$c; break; fi
+    done
+fi
+"$py" -c 'import sys; assert sys.version_info >= (3, 11), sys.version' \
+    || { echo "python-tests: need Python >= 3.11 (set PYTHON=...)" >&2; exit 1; }
+
+# venv DIR REQUIREMENTS: (re)create DIR when missing or when the pins changed.
+venv() {
+    local dir=$1 req=$2 stamp want
+    stamp=$dir/.requirements.sha256
+    want=$(sha256sum "$req" | cut -d' ' -f1)
+    if [ -x "$dir/bin/python" ] && [ "$(cat "$stamp" 2>/dev/null)" = "$want" ]; then
+        return
+    fi
+    echo "python-tests: setting up $dir from $req"
+    rm -rf "$dir"
+    "$py" -m venv "$dir"
+    "$dir/bin/python" -m pip install --quiet --disable-pip-version-check --no-deps -r "$req"
+    echo "$want" >"$stamp"
+}
+venv .venv gcs-scripts/requirements.txt
+venv .venv-grpc gcs-scripts/requirements-grpc.txt
+
+if [ "${MPC_SITL_NO_BUILD:-0}" != 1 ]; then
+    cargo build --release --bins -p sitl-plant -p autopilot
+fi
+export MPC_SITL_BIN_DIR=${MPC_SITL_BIN_DIR:-$root/target/release}
+export MPC_SITL_GRPC_PYTHON=$root/.venv-grpc/bin/python
+
+cd gcs-scripts
+exec "$root/.venv/bin/python" -m pytest "$@"
