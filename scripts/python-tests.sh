@@ -6,7 +6,7 @@
 #   scripts/python-tests.sh -k square -x    # extra arguments go to pytest
 #
 # Needs Python >= 3.11 with venv + pip, and cargo. Creates (or reuses, while the pins are
-# unchanged) `.venv` from gcs-scripts/requirements.txt and `.venv-grpc` from
+# unchanged) `.venv` from gcs-scripts/requirements.txt (+ requirements-mavproxy.txt) and `.venv-grpc` from
 # gcs-scripts/requirements-grpc.txt: mavsdk 4 took over the `mavsdk` import name, so the
 # classic API (mavsdk==3.17.4) used by unmodified old scripts lives in its own venv.
 # MPC_SITL_NO_BUILD=1 skips `cargo build`; MPC_SITL_BIN_DIR points at other binaries.
@@ -23,10 +23,11 @@ fi
 "$py" -c 'import sys; assert sys.version_info >= (3, 11), sys.version' \
     || { echo "python-tests: need Python >= 3.11 (set PYTHON=...)" >&2; exit 1; }
 
-# venv DIR REQUIREMENTS: (re)create DIR when missing or when the pins changed.
+# venv DIR REQUIREMENTS: (re)create DIR when missing or when the pins changed. Same stamp as
+# scripts/setup-python.sh, so a venv either script made is reused by the other.
 venv() {
     local dir=$1 req=$2 stamp want
-    stamp=$dir/.requirements.sha256
+    stamp=$dir/.requirements.sha
     want=$(sha256sum "$req" | cut -d' ' -f1)
     if [ -x "$dir/bin/python" ] && [ "$(cat "$stamp" 2>/dev/null)" = "$want" ]; then
         return
@@ -39,11 +40,15 @@ venv() {
 }
 venv .venv gcs-scripts/requirements.txt
 venv .venv-grpc gcs-scripts/requirements-grpc.txt
-
-if [ "${MPC_SITL_NO_BUILD:-0}" != 1 ]; then
-    cargo build --release --bins -p sitl-plant -p autopilot
+if ! .venv/bin/python -c 'import importlib.metadata as m, sys; sys.exit(m.version("MAVProxy") != "1.8.75")' 2>/dev/null; then
+    .venv/bin/python -m pip install --quiet --disable-pip-version-check --no-deps -r gcs-scripts/requirements-mavproxy.txt
 fi
-export MPC_SITL_BIN_DIR=${MPC_SITL_BIN_DIR:-$root/target/release}
+
+# The dev profile is optimised (and is what `cargo test --workspace` already built).
+if [ "${MPC_SITL_NO_BUILD:-0}" != 1 ]; then
+    cargo build --bins -p sitl-plant -p autopilot
+fi
+export MPC_SITL_BIN_DIR=${MPC_SITL_BIN_DIR:-$root/target/debug}
 export MPC_SITL_GRPC_PYTHON=$root/.venv-grpc/bin/python
 
 cd gcs-scripts

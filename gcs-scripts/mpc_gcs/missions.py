@@ -120,44 +120,47 @@ def letters_length_m(scale: float = 1.0) -> float:
 def letters_mission(
     scale: float = 1.0,
     home: GeoPoint = EPFL,
+    takeoff_alt_m: float = 2.0,
     speed_m_s: Optional[float] = None,
-    top_alt_m: Optional[float] = None,
-    takeoff_alt_m: Optional[float] = None,
     acceptance_m: Optional[float] = None,
+    end: str = "rtl",
 ) -> Mission:
-    """The "MPC" letters: take off at the first corner, fly the 15 corners, land at the last.
+    """The "MPC" letters: take off at the first corner, fly the 15 corners, return (or land).
 
-    Course scale (``scale=1``): 0.5 m grid, 3.5 m by 1 m, altitude climbing along the path
-    from the takeoff height to 1 m above home (the course's z = t/T ramp), at the course pace
-    (11.91 m in 40 s, 0.30 m/s). ``scale`` multiplies every length; the pace scales with it
-    but is capped at 2 m/s, a cruise speed the 2 degree tilt limit still allows.
+    Course scale (``scale=1``): 0.5 m grid, 3.5 m by 1 m, the altitude climbing along the path
+    from the takeoff altitude to 1 m above it (the course's z = t/T ramp), at the course pace
+    (11.91 m in 40 s, 0.30 m/s). ``scale`` multiplies every length, the climb and the pace.
+    The same items as the launcher's built-in letters (``launcher/src/mission_file.rs``).
     """
     if not (scale > 0 and math.isfinite(scale)):
         raise ValueError(f"scale must be a positive number, got {scale}")
-    top = 1.0 * scale if top_alt_m is None else top_alt_m
-    h0 = 0.1 * scale if takeoff_alt_m is None else takeoff_alt_m
-    acc = 0.1 * scale if acceptance_m is None else acceptance_m
+    acc = 0.05 * scale if acceptance_m is None else acceptance_m
     total = letters_length_m(scale)
-    speed = min(total / COURSE_DURATION_S, 2.0) if speed_m_s is None else speed_m_s
+    speed = total / COURSE_DURATION_S if speed_m_s is None else speed_m_s
 
     def at(i: int) -> GeoPoint:
         e, n = LETTER_CORNERS_M[i]
         return GeoPoint.from_local_enu(home, scale * e, scale * n, 0.0)
 
     items = [
-        Item(NAV_TAKEOFF, FRAME_GLOBAL_RELATIVE_ALT, 0.0, 0.0, 0.0, math.nan, at(0).lat_deg, at(0).lon_deg, h0),
+        Item(NAV_TAKEOFF, FRAME_GLOBAL_RELATIVE_ALT, 0.0, 0.0, 0.0, math.nan, home.lat_deg, home.lon_deg, takeoff_alt_m),
         Item(DO_CHANGE_SPEED, FRAME_MISSION, 1.0, speed, -1.0, 0.0, 0.0, 0.0, 0.0),
     ]
     s = 0.0
     for i in range(len(LETTER_CORNERS_M)):
         if i > 0:
             s += scale * math.dist(LETTER_CORNERS_M[i - 1], LETTER_CORNERS_M[i])
-        alt = h0 + (top - h0) * s / total
+        alt = takeoff_alt_m + scale * s / total
         p = at(i)
         # param1 hold 0 s (fly through), param2 acceptance radius, param4 yaw NaN (keep heading).
         items.append(Item(NAV_WAYPOINT, FRAME_GLOBAL_RELATIVE_ALT, 0.0, acc, 0.0, math.nan, p.lat_deg, p.lon_deg, round(alt, 4)))
-    last = at(len(LETTER_CORNERS_M) - 1)
-    items.append(Item(NAV_LAND, FRAME_GLOBAL_RELATIVE_ALT, 0.0, 0.0, 0.0, math.nan, last.lat_deg, last.lon_deg, 0.0))
+    if end == "rtl":
+        items.append(Item(NAV_RETURN_TO_LAUNCH, FRAME_MISSION, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0))
+    elif end == "land":
+        last = at(len(LETTER_CORNERS_M) - 1)
+        items.append(Item(NAV_LAND, FRAME_GLOBAL_RELATIVE_ALT, 0.0, 0.0, 0.0, math.nan, last.lat_deg, last.lon_deg, 0.0))
+    else:
+        raise ValueError(f"end must be 'rtl' or 'land', got {end!r}")
     name = "mpc_letters" if scale == 1.0 else f"mpc_letters_x{scale:g}"
     return Mission(items, home, name, cruise_speed_m_s=speed)
 

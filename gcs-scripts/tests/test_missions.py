@@ -28,23 +28,21 @@ def test_letter_corners_match_the_rust_model():
 
 
 @pytest.mark.parametrize("scale", [1.0, 10.0])
-def test_letters_mission_flies_the_corners_climbing_to_one_metre_per_scale(scale):
+def test_letters_mission_flies_the_corners_climbing_one_metre_per_scale(scale):
     m = M.letters_mission(scale)
     wps = [it for it in m.items if it.command == M.NAV_WAYPOINT]
     assert len(wps) == 15
-    assert m.items[0].command == M.NAV_TAKEOFF and m.items[-1].command == M.NAV_LAND
+    assert m.items[0].command == M.NAV_TAKEOFF and m.items[-1].command == M.NAV_RETURN_TO_LAUNCH
+    takeoff = m.items[0].z
     for it, (e, n) in zip(wps, M.LETTER_CORNERS_M):
         got = GeoPoint(it.x, it.y, 0).to_local_enu(EPFL)
         assert got[0] == pytest.approx(scale * e, abs=1e-6) and got[1] == pytest.approx(scale * n, abs=1e-6)
     alts = [it.z for it in wps]
-    assert alts == sorted(alts) and alts[-1] == pytest.approx(1.0 * scale)
-    assert all(it.param2 == pytest.approx(0.1 * scale) for it in wps), "acceptance radius scales"
+    assert alts == sorted(alts)
+    assert alts[0] == pytest.approx(takeoff) and alts[-1] == pytest.approx(takeoff + 1.0 * scale)
+    assert all(it.param2 == pytest.approx(0.05 * scale) for it in wps), "acceptance radius scales"
     speed = [it for it in m.items if it.command == M.DO_CHANGE_SPEED][0].param2
-    flight_s = M.letters_length_m(scale) / speed
-    if scale == 1.0:
-        assert flight_s == pytest.approx(M.COURSE_DURATION_S), "course pace: 40 s"
-    else:
-        assert speed == pytest.approx(2.0), "scaled pace is capped at 2 m/s"
+    assert M.letters_length_m(scale) / speed == pytest.approx(M.COURSE_DURATION_S), "course pace: 40 s"
 
 
 def test_shipped_files_are_what_the_generator_writes(tmp_path):
@@ -84,12 +82,17 @@ def test_square_mission_ends_with_rtl_and_the_plugin_view_says_so():
     assert plan.rtl_after and [s.action for s in plan.steps] == ["takeoff", "none", "none", "none"]
 
 
-def test_letters_plugin_view_lands_on_the_last_corner_and_keeps_the_pace():
+def test_letters_plugin_view_returns_after_the_last_corner_and_keeps_the_pace():
     plan = M.to_simple_plan(M.load("letters"))
-    assert len(plan.steps) == 16 and not plan.rtl_after
-    assert plan.steps[0].action == "takeoff" and plan.steps[-1].action == "land"
+    assert len(plan.steps) == 16 and plan.rtl_after
+    assert plan.steps[0].action == "takeoff" and plan.steps[-1].action == "none"
     assert plan.steps[0].speed_m_s == pytest.approx(M.letters_length_m() / 40.0)
     assert all(math.isnan(s.speed_m_s) for s in plan.steps[1:])
+
+
+def test_a_final_land_on_the_last_waypoint_becomes_its_land_action():
+    plan = M.to_simple_plan(M.letters_mission(end="land"))
+    assert len(plan.steps) == 16 and not plan.rtl_after and plan.steps[-1].action == "land"
 
 
 def test_relocate_keeps_local_offsets():

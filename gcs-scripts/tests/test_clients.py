@@ -1,0 +1,133 @@
+"""The other clients against the real processes: the classic gRPC script unmodified, the
+pymavlink monitor (its .tlog read back by mavlogdump), MAVProxy, the payload scenario S4,
+and two vehicles at once (S6)."""
+
+from __future__ import annotations
+
+import asyncio
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from mpc_gcs import sim as S
+from mpc_gcs import truth as T
+from mpc_gcs.tester import Tester
+
+SCRIPTS = Path(__file__).resolve().parents[1]
+VENV_BIN = Path(sys.executable).parent
+
+
+def test_classic_grpc_script_flies_the_square_unmodified(sim):
+    py = S.grpc_python()
+    assert py, "no .venv-grpc (scripts/python-tests.sh creates it)"
+    r = subprocess.run(
+        [py, str(SCRIPTS / "mission_grpc.py"), "--url", sim.mavsdk_url, "--mission", "square",
+         "--grpc-port", str(S.free_tcp_port()), "--timeout", "240"],
+        capture_output=True, text=True, timeout=300,
+    )
+    assert r.returncode == 0, f"mission_grpc.py failed:\n{r.stdout[-3000:]}\n{r.stderr[-3000:]}"
+    assert "-- Mission finished" in r.stdout and "-- Disarmed" in r.stdout
+    sim.stop()
+    truth = T.load(sim.truth_log)
+    assert max(truth["z"]) > 2.0 and truth["landed"][-1] == 1.0
+
+
+def test_monitor_records_a_flight_that_mavlogdump_reads(sim, tmp_path):
+    out = tmp_path / "mon"
+    mon = subprocess.Popen(
+        [sys.executable, str(SCRIPTS / "monitor.py"), "--url", sim.gcs_url, "--out", str(out),
+         "--until-disarmed", "--timeout", "240"],
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+    )
+
+    async def hop():
+        async with Tester(sim.mavsdk_url, log=lambda s: None) as t:
+            await t.wait_until_ready()
+            await t.set_takeoff_altitude(1.5)
+            await t.arm()
+            await t.takeoff()
+            await t.wait_until_altitude(1.5, 0.2, 60.0)
+            await t.land()
+            await t.wait_until_disarmed(120.0)
+
+    asyncio.run(asyncio.wait_for(hop(), 240))
+    text, _ = mon.communicate(timeout=120)
+    assert mon.returncode == 0, text[-3000:]
+    for name in ("flight.tlog", "position.csv", "attitude.csv", "flight.png"):
+        assert (out / name).stat().st_size > 0, f"{name} missing"
+    dump = subprocess.run(
+        [str(VENV_BIN / "mavlogdump.py"), "--types", "HEARTBEAT,GLOBAL_POSITION_INT", str(out / "flight.tlog")],
+        capture_output=True, text=True, timeout=120,
+    )
+    assert dump.returncode == 0, dump.stderr[-2000:]
+    assert "HEARTBEAT {type : 2, autopilot : 12" in dump.stdout, dump.stdout[:1000]
+    alts = [line for line in dump.stdout.splitlines() if "GLOBAL_POSITION_INT" in line]
+    assert len(alts) > 10
+
+
+def test_mavproxy_connects_and_reads_parameters(sim, tmp_path):
+    exe = VENV_BIN / "mavproxy.py"
+    assert exe.exists(), "MAVProxy not installed (gcs-scripts/requirements-mavproxy.txt)"
+    # MAVProxy runs until stopped: 20 s is plenty for the connect and the parameter download.
+    proc = subprocess.Popen(
+        [str(exe), f"--master={sim.gcs_url}", "--non-interactive", f"--state-basedir={tmp_path}"],
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+    )
+    try:
+        text, _ = proc.communicate(timeout=20)
+    except subprocess.TimeoutExpired:
+        proc.terminate()
+        text, _ = proc.communicate(timeout=20)
+    assert f"Detected vehicle {sim.system_id}:1" in text, text[-2000:]
+    assert f"online system {sim.system_id}" in text, text[-2000:]
+    assert "Received" in text and "parameters" in text, f"no parameter download:\n{text[-2000:]}"
+
+
+def test_payload_is_absorbed_altitude_and_mass_estimate(sim):
+    """Scenario S4 with the payload script: 1.1 kg during a hover."""
+    r = subprocess.run(
+        [sys.executable, str(SCRIPTS / "payload.py"), "--url", sim.gcs_url, "--sim-control", sim.sim_control_url,
+         "--kg", "1.1", "--takeoff-alt", "2.0", "--watch", "40", "--check", "--land", "--timeout", "280"],
+        capture_output=True, text=True, timeout=300,
+    )
+    assert r.returncode == 0, f"payload.py:\n{r.stdout[-3000:]}\n{r.stderr[-2000:]}"
+    assert "result:" in r.stdout
+    sim.stop()
+    truth = T.load(sim.truth_log)
+    on = [i for i, m in enumerate(truth["extra_mass_kg"]) if m > 1.0]
+    assert on, "the plant never carried the payload"
+    t_on = truth["t_s"][on[0]]
+    t_off = truth["t_s"][on[-1]]
+    tail = truth.rows_between(t_off - 3.0, t_off)
+    err = max(abs(truth["z"][i] - 2.0) for i in tail)
+    assert err < 0.02, f"true altitude {err * 100:.1f} cm off 2.0 m at the end of the payload phase"
+    assert t_off - t_on > 30.0
+
+
+def test_two_vehicles_fly_at_once(make_sim):
+    """Scenario S6: --instance 1 has its own system id and ports."""
+    a = make_sim(instance=0)
+    b = make_sim(instance=1)
+
+    async def hop(sim, alt):
+        async with Tester(sim.mavsdk_url, log=lambda s: None) as t:
+            assert await t.system.get_system_id() == sim.system_id
+            await t.wait_until_ready()
+            await t.set_takeoff_altitude(alt)
+            await t.arm()
+            await t.takeoff()
+            await t.wait_until_altitude(alt, 0.2, 60.0)
+            await t.land()
+            await t.wait_until_disarmed(120.0)
+
+    async def both():
+        await asyncio.gather(hop(a, 1.5), hop(b, 2.5))
+
+    asyncio.run(asyncio.wait_for(both(), 240))
+    a.stop()
+    b.stop()
+    for s, alt in ((a, 1.5), (b, 2.5)):
+        top = max(T.load(s.truth_log)["z"])
+        assert abs(top - alt) < 0.25, f"instance {s.instance}: peak {top:.2f} m for {alt} m"
