@@ -59,6 +59,7 @@ class Link:
         on_message: Optional[Callable] = None,
         wall_cap_factor: float = 4.0,
         wall_cap_min_s: float = 30.0,
+        min_wall_s: float = 3.0,
     ):
         self.url = url
         self.conn = mavutil.mavlink_connection(
@@ -70,6 +71,7 @@ class Link:
         self.on_message = on_message
         self.wall_cap_factor = wall_cap_factor
         self.wall_cap_min_s = wall_cap_min_s
+        self.min_wall_s = min_wall_s
         self.boot_ms = 0
         self.last: dict[str, object] = {}
         self.statustexts: list[tuple[float, int, str]] = []
@@ -139,7 +141,8 @@ class Link:
                 return msg
             if t0 == 0.0 and self.vehicle_time_s > 0.0:
                 t0 = self.vehicle_time_s
-            if t0 > 0.0 and self.vehicle_time_s - t0 > timeout_s:
+            # In lockstep the vehicle clock may outrun wall-clock round trips: give those min_wall_s.
+            if t0 > 0.0 and self.vehicle_time_s - t0 > timeout_s and time.monotonic() - wall0 > self.min_wall_s:
                 raise LinkError(f"{what}: not within {timeout_s:.1f} s of vehicle time")
             if time.monotonic() - wall0 > wall_cap:
                 raise LinkError(f"{what}: not within {wall_cap:.0f} s of wall time")

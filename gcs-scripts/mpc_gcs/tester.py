@@ -80,16 +80,20 @@ def mavsdk_items(plan: M.SimplePlan) -> list[MissionItem]:
 
 
 class Tester:
+    __test__ = False  # not a pytest class
+
     def __init__(
         self,
         url: str = "udpin://0.0.0.0:14540",
         wall_cap_factor: float = 4.0,
         wall_cap_min_s: float = 60.0,
+        min_wall_s: float = 5.0,
         log: Callable[[str], None] = print,
     ):
         self.url = url
         self.wall_cap_factor = wall_cap_factor
         self.wall_cap_min_s = wall_cap_min_s
+        self.min_wall_s = min_wall_s
         self.log = log
         self._mavsdk: Optional[Mavsdk] = None
         self.system = None
@@ -141,7 +145,9 @@ class Tester:
         """Poll ``predicate`` until true; fail after ``timeout_s`` of vehicle time.
 
         Returns the vehicle time it took. The wall cap is ``wall_cap_factor`` times the
-        vehicle budget (at least ``wall_cap_min_s``): it only catches a stopped clock.
+        vehicle budget (at least ``wall_cap_min_s``): it only catches a stopped clock. A
+        vehicle-time failure also needs ``min_wall_s`` of wall time: in lockstep the vehicle
+        clock can outrun MAVSDK's own wall-clock retries (0.5-1 s) many times over.
         """
         wall_cap = max(self.wall_cap_min_s, self.wall_cap_factor * timeout_s)
         wall0 = time.monotonic()
@@ -152,7 +158,7 @@ class Tester:
             now = await self.vehicle_time_s()
             if t0 == 0.0 and now > 0.0:
                 t0 = now  # the clock started while we waited
-            if t0 > 0.0 and now - t0 > timeout_s:
+            if t0 > 0.0 and now - t0 > timeout_s and time.monotonic() - wall0 > self.min_wall_s:
                 raise TesterError(f"{what}: not within {timeout_s:.1f} s of vehicle time")
             if time.monotonic() - wall0 > wall_cap:
                 raise TesterError(

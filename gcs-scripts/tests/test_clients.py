@@ -19,13 +19,19 @@ SCRIPTS = Path(__file__).resolve().parents[1]
 VENV_BIN = Path(sys.executable).parent
 
 
-def test_classic_grpc_script_flies_the_square_unmodified(sim):
-    py = S.grpc_python()
-    assert py, "no .venv-grpc (scripts/python-tests.sh creates it)"
+CLASSIC = {
+    "mavsdk3": lambda: [S.grpc_python() or "missing-.venv-grpc"],
+    "mavsdk-grpc4": lambda: [sys.executable, "-m", "mpc_gcs.grpc_alias"],
+}
+
+
+@pytest.mark.parametrize("runner", sorted(CLASSIC))
+def test_classic_grpc_script_flies_the_square_unmodified(sim, runner):
+    """mavsdk==3.17.4 from .venv-grpc, and mavsdk-grpc 4.0.5 imported as mavsdk."""
     r = subprocess.run(
-        [py, str(SCRIPTS / "mission_grpc.py"), "--url", sim.mavsdk_url, "--mission", "square",
-         "--grpc-port", str(S.free_tcp_port()), "--timeout", "240"],
-        capture_output=True, text=True, timeout=300,
+        CLASSIC[runner]() + [str(SCRIPTS / "mission_grpc.py"), "--url", sim.mavsdk_url, "--mission", "square",
+                             "--grpc-port", str(S.free_tcp_port()), "--timeout", "240"],
+        capture_output=True, text=True, timeout=300, cwd=SCRIPTS,
     )
     assert r.returncode == 0, f"mission_grpc.py failed:\n{r.stdout[-3000:]}\n{r.stderr[-3000:]}"
     assert "-- Mission finished" in r.stdout and "-- Disarmed" in r.stdout

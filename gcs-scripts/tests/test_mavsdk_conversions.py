@@ -7,6 +7,7 @@ from __future__ import annotations
 import asyncio
 import math
 import subprocess
+import sys
 import textwrap
 from pathlib import Path
 
@@ -71,9 +72,16 @@ def test_mavsdk4_qgc_importer_reads_our_plan_as_we_do():
             assert b.x == round(a.x * 1e7) and b.y == round(a.y * 1e7) and abs(b.z - a.z) < 1e-4
 
 
-def test_classic_grpc_api_uploads_the_file_items():
-    py = S.grpc_python()
-    assert py, "no .venv-grpc (scripts/python-tests.sh creates it)"
+def classic_runners():
+    """(label, argv prefix) for both ways to run an unmodified classic-API script."""
+    return [
+        ("mavsdk==3.17.4 in .venv-grpc", [S.grpc_python() or "missing-.venv-grpc"]),
+        ("mavsdk-grpc 4.0.5 as mavsdk", [sys.executable, "-m", "mpc_gcs.grpc_alias"]),
+    ]
+
+
+@pytest.mark.parametrize("label, runner", classic_runners(), ids=["mavsdk3", "mavsdk-grpc4"])
+def test_classic_grpc_api_uploads_the_file_items(label, runner, tmp_path):
     port, grpc_port = S.free_udp_port(), S.free_tcp_port()
     code = textwrap.dedent(
         f"""
@@ -99,10 +107,12 @@ def test_classic_grpc_api_uploads_the_file_items():
         asyncio.run(asyncio.wait_for(main(), 40))
         """
     )
+    script = tmp_path / "upload_classic.py"
+    script.write_text(code)
     with ProbeVehicle(port) as v:
-        r = subprocess.run([py, "-c", code], capture_output=True, text=True, timeout=60)
+        r = subprocess.run(runner + [str(script)], capture_output=True, text=True, timeout=60, cwd=SCRIPTS)
         wire = list(v.items)
-    assert "uploaded" in r.stdout, r.stdout + r.stderr[-2000:]
+    assert "uploaded" in r.stdout, f"{label}: " + r.stdout + r.stderr[-2000:]
     items = M.load("square").items
     same_items(wire, items, global_frame=6)  # the 3.x API writes frame 6
     assert math.isnan(wire[-1].param1) or wire[-1].param1 == 0.0
