@@ -64,6 +64,19 @@ class Track:
         vals = [v for t, v in series if t >= t0]
         return sum(vals) / len(vals) if vals else math.nan
 
+    @staticmethod
+    def window(series, t_now: float, span_s: float, min_n: int = 3):
+        """Values of the last ``span_s`` seconds, widened to ``min_n`` samples; None if too short."""
+        if len(series) < min_n or series[0][0] > t_now - span_s:
+            return None
+        vals = [v for t, v in series if t >= t_now - span_s]
+        return vals if len(vals) >= min_n else [v for _, v in series[-min_n:]]
+
+    def tail_mean(self, series, t_now: float, span_s: float) -> float:
+        vals = self.window(series, t_now, span_s) or [v for _, v in series[-3:]]
+        vals = [v for v in vals if not math.isnan(v)]
+        return sum(vals) / len(vals) if vals else math.nan
+
 
 def run(args) -> int:
     from .link import Link, LinkError
@@ -84,23 +97,18 @@ def run(args) -> int:
             ref = args.takeoff_alt
         else:
             gcs.spin(2.0)
-            ref = track.mean_since(track.alt, gcs.vehicle_time_s - 2.0)
+            ref = track.tail_mean(track.alt, gcs.vehicle_time_s, 2.0)
             print(f"in flight: holding {ref:.3f} m as the reference", flush=True)
 
-        # A steady hover: within 5 cm of the reference for --settle seconds.
+        # A steady hover: the samples of the last --settle seconds (at least 3 of them: telemetry
+        # rates are wall-clock, so in fast lockstep they are sparse in vehicle time) within 5 cm.
         def steady(_m) -> bool:
-            t_now = gcs.vehicle_time_s
-            recent = [a for t, a in track.alt if t >= t_now - args.settle]
-            return (
-                bool(track.alt)
-                and track.alt[0][0] <= t_now - args.settle
-                and len(recent) > 3
-                and all(abs(a - ref) < 0.05 for a in recent)
-            )
+            recent = track.window(track.alt, gcs.vehicle_time_s, args.settle)
+            return recent is not None and all(abs(a - ref) < 0.05 for a in recent)
 
         gcs.wait("steady hover", steady, 120.0)
         t_inject = gcs.vehicle_time_s
-        m0 = track.mean_since(track.mass, t_inject - 2.0)
+        m0 = track.tail_mean(track.mass, t_inject, 2.0)
         print(f"steady at {track.latest(track.alt):.3f} m; mass estimate {m0:.3f} kg", flush=True)
 
         pv = ctl.param_set("SIM_PAYLOAD_KG", args.kg)
@@ -124,8 +132,8 @@ def run(args) -> int:
                 settled_at = None
             elif settled_at is None:
                 settled_at = gcs.vehicle_time_s
-        final_err = track.mean_since(track.alt, gcs.vehicle_time_s - 2.0) - ref
-        mass = track.mean_since(track.mass, gcs.vehicle_time_s - 2.0)
+        final_err = track.tail_mean(track.alt, gcs.vehicle_time_s, 2.0) - ref
+        mass = track.tail_mean(track.mass, gcs.vehicle_time_s, 2.0)
         mass_err = (mass - args.kg) / args.kg if args.kg else math.nan
         print(
             f"result: worst sag {100 * worst:.1f} cm; final error {100 * final_err:.2f} cm"

@@ -163,6 +163,7 @@ class Sim:
         self.workdir.mkdir(parents=True, exist_ok=True)
         self.bins = Path(self.bins) if self.bins else bin_dir()
         self.truth_log = self.workdir / f"truth-{self.instance}.csv"
+        self.params_file = self.workdir / f"params-{self.instance}.toml"
         self.plant: Optional[_Proc] = None
         self.autopilot: Optional[_Proc] = None
 
@@ -216,9 +217,14 @@ class Sim:
             "--plant", f"127.0.0.1:{self.plant_port}",
             "--mavsdk-addr", f"127.0.0.1:{self.mavsdk_port}",
             "--gcs-addr", f"127.0.0.1:{self.gcs_port}",
+            # Ephemeral local ports (the defaults 14580+K / 18570+K would clash between runs side by
+            # side) and a parameter file of this run's own (the default is per user).
+            "--mavsdk-bind", "127.0.0.1:0",
+            "--gcs-bind", "127.0.0.1:0",
+            "--params-file", str(self.params_file),
         ] + list(self.autopilot_args)
         self.autopilot = _Proc(f"autopilot{self.instance}", argv, self.workdir / f"autopilot-{self.instance}.log", self.workdir)
-        self.autopilot.wait_line(r"listening", self.ready_timeout_s)
+        self.autopilot.wait_line(r"autopilot listening plant=", self.ready_timeout_s)
 
     def restart_autopilot(self) -> None:
         if self.autopilot is not None:
