@@ -22,7 +22,7 @@ from pathlib import Path
 
 #: NAMED_VALUE_FLOAT names the autopilot publishes (docs/mavlink.md); others are kept too.
 MASS_NAME = "MPC_MASS"
-SOLVE_NAME = "MPC_SOLVEUS"
+SOLVE_NAME = "MPC_SOLVUS"
 
 
 def parse_args(argv=None) -> argparse.Namespace:

@@ -47,7 +47,11 @@ pub async fn run(program: PathBuf, a: BenchArgs) -> Result<BenchResult, String> 
     let mut speedups = Vec::new();
     let mut solve = Vec::new();
     for i in 0..a.runs {
-        let controller = if a.controller == Controller::Nonlinear { 1 } else { 0 };
+        let controller = if a.controller == Controller::Nonlinear {
+            1
+        } else {
+            0
+        };
         let opts = FlightOptions {
             mission: None,
             scale: 1.0,
@@ -58,9 +62,19 @@ pub async fn run(program: PathBuf, a: BenchArgs) -> Result<BenchResult, String> 
             timeout_vehicle_s: 400.0,
             progress: false,
         };
-        let rec = fly(&program, &opts).await.map_err(|e| format!("run {i}: {e}"))?;
+        let rec = fly(&program, &opts)
+            .await
+            .map_err(|e| format!("run {i}: {e}"))?;
         let s = rec.sim_s / rec.wall_s.max(1e-9);
-        println!("run {}/{}: {:.1} s simulated in {:.2} s wall = {:.0}x real time, {} controller steps", i + 1, a.runs, rec.sim_s, rec.wall_s, s, rec.solve_us.len());
+        println!(
+            "run {}/{}: {:.1} s simulated in {:.2} s wall = {:.0}x real time, {} controller steps",
+            i + 1,
+            a.runs,
+            rec.sim_s,
+            rec.wall_s,
+            s,
+            rec.solve_us.len()
+        );
         speedups.push(s);
         solve.extend(rec.solve_us);
     }
@@ -79,7 +93,11 @@ pub async fn run(program: PathBuf, a: BenchArgs) -> Result<BenchResult, String> 
         result.controller, result.speedup_median, result.solve_us_p50, result.solve_us_p99, result.solve_us_max, result.steps
     );
     let path = a.out.join("bench.json");
-    std::fs::write(&path, serde_json::to_string_pretty(&result).map_err(|e| e.to_string())?).map_err(|e| e.to_string())?;
+    std::fs::write(
+        &path,
+        serde_json::to_string_pretty(&result).map_err(|e| e.to_string())?,
+    )
+    .map_err(|e| e.to_string())?;
     println!("wrote {}", path.display());
     Ok(result)
 }

@@ -102,6 +102,17 @@ pub struct DemoSummary {
     pub stretch_s: (f64, f64),
 }
 
+/// The last estimate reported at or before flight time `t_s` (the end of the letters, before the
+/// landing, where the ground would disturb an estimate of the flying vehicle).
+pub fn mass_at(samples: &[(f64, f64)], t_s: f64) -> f64 {
+    samples
+        .iter()
+        .take_while(|(t, _)| *t <= t_s)
+        .last()
+        .or(samples.last())
+        .map_or(0.0, |s| s.1)
+}
+
 /// Percentile (nearest rank) of unsorted values; 0 for none.
 pub fn percentile(values: &[f64], p: f64) -> f64 {
     if values.is_empty() {
@@ -117,21 +128,40 @@ pub fn percentile(values: &[f64], p: f64) -> f64 {
 pub fn process_args(a: &DemoArgs) -> (Vec<String>, Vec<String>) {
     let mut plant = Vec::new();
     if let Some(m) = a.payload_kg {
-        plant.extend(["--payload-kg".into(), m.to_string(), "--payload-at".into(), a.payload_at.to_string()]);
+        plant.extend([
+            "--payload-kg".into(),
+            m.to_string(),
+            "--payload-at".into(),
+            a.payload_at.to_string(),
+        ]);
     }
     if let Some(b) = a.bias {
-        plant.extend(["--bias".into(), b.to_string(), "--bias-at".into(), a.bias_at.to_string()]);
+        plant.extend([
+            "--bias".into(),
+            b.to_string(),
+            "--bias-at".into(),
+            a.bias_at.to_string(),
+        ]);
     }
     if a.realtime {
         plant.extend(["--realtime".into(), "--speed".into(), a.speed.to_string()]);
     }
-    let controller = if a.controller == Controller::Nonlinear { 1 } else { 0 };
+    let controller = if a.controller == Controller::Nonlinear {
+        1
+    } else {
+        0
+    };
     let autopilot = vec!["--param".into(), format!("MPC_CONTROLLER={controller}")];
     (plant, autopilot)
 }
 
 /// Combine the flight record and the truth into the summary.
-pub fn summarize(controller: Controller, rec: &FlightRecord, metrics: &PathMetrics, mass_true_kg: f64) -> DemoSummary {
+pub fn summarize(
+    controller: Controller,
+    rec: &FlightRecord,
+    metrics: &PathMetrics,
+    mass_true_kg: f64,
+) -> DemoSummary {
     DemoSummary {
         controller,
         rms_cross_track_m: metrics.rms_cross_track_m,
@@ -144,7 +174,7 @@ pub fn summarize(controller: Controller, rec: &FlightRecord, metrics: &PathMetri
         solve_us_p50: percentile(&rec.solve_us, 50.0),
         solve_us_p99: percentile(&rec.solve_us, 99.0),
         solve_us_max: rec.solve_us.iter().copied().fold(0.0, f64::max),
-        mass_est_kg: rec.mass_est_kg.unwrap_or(0.0),
+        mass_est_kg: mass_at(&rec.mass_est_kg, metrics.stretch_s.1),
         mass_true_kg,
         sim_s: rec.sim_s,
         wall_s: rec.wall_s,
@@ -156,18 +186,46 @@ pub fn summarize(controller: Controller, rec: &FlightRecord, metrics: &PathMetri
 /// Print the summary table.
 pub fn print_summary(s: &DemoSummary) {
     let rows: [(&str, String); 12] = [
-        ("cross-track RMS / max", format!("{:.2} / {:.2} cm", s.rms_cross_track_m * 100.0, s.max_cross_track_m * 100.0)),
-        ("worst corner miss", format!("{:.2} cm", s.max_corner_miss_m * 100.0)),
-        ("altitude error RMS", format!("{:.2} cm", s.rms_alt_err_m * 100.0)),
-        ("max tilt", format!("{:.2} deg", s.max_tilt_rad.to_degrees())),
+        (
+            "cross-track RMS / max",
+            format!(
+                "{:.2} / {:.2} cm",
+                s.rms_cross_track_m * 100.0,
+                s.max_cross_track_m * 100.0
+            ),
+        ),
+        (
+            "worst corner miss",
+            format!("{:.2} cm", s.max_corner_miss_m * 100.0),
+        ),
+        (
+            "altitude error RMS",
+            format!("{:.2} cm", s.rms_alt_err_m * 100.0),
+        ),
+        (
+            "max tilt",
+            format!("{:.2} deg", s.max_tilt_rad.to_degrees()),
+        ),
         ("constraint softening", format!("{}", s.softened_count)),
         ("solver fallbacks", format!("{}", s.fallback_count)),
-        ("solve time p50 / p99 / max", format!("{:.0} / {:.0} / {:.0} us", s.solve_us_p50, s.solve_us_p99, s.solve_us_max)),
-        ("extra mass estimated / true", format!("{:.3} / {:.3} kg", s.mass_est_kg, s.mass_true_kg)),
+        (
+            "solve time p50 / p99 / max",
+            format!(
+                "{:.0} / {:.0} / {:.0} us",
+                s.solve_us_p50, s.solve_us_p99, s.solve_us_max
+            ),
+        ),
+        (
+            "extra mass estimated / true",
+            format!("{:.3} / {:.3} kg", s.mass_est_kg, s.mass_true_kg),
+        ),
         ("controller", format!("{:?}", s.controller).to_lowercase()),
         ("simulated time", format!("{:.1} s", s.sim_s)),
         ("wall time", format!("{:.1} s", s.wall_s)),
-        ("speed-up", format!("{:.0}x real time", s.sim_s / s.wall_s.max(1e-9))),
+        (
+            "speed-up",
+            format!("{:.0}x real time", s.sim_s / s.wall_s.max(1e-9)),
+        ),
     ];
     println!("\n{:-<58}", "");
     for (k, v) in rows {
@@ -194,8 +252,16 @@ pub async fn run(program: PathBuf, a: DemoArgs) -> Result<DemoSummary, String> {
         timeout_vehicle_s: a.timeout_s,
         progress: true,
     };
-    println!("mpc-sitl demo: plant + autopilot in {}, flying {}", if a.realtime { "real time" } else { "lockstep" }, a.mission.as_ref().map_or("the MPC letters".to_string(), |p| p.display().to_string()));
-    let rec = fly(&program, &opts).await.map_err(|e| format!("flight failed: {e}"))?;
+    println!(
+        "mpc-sitl demo: plant + autopilot in {}, flying {}",
+        if a.realtime { "real time" } else { "lockstep" },
+        a.mission
+            .as_ref()
+            .map_or("the MPC letters".to_string(), |p| p.display().to_string())
+    );
+    let rec = fly(&program, &opts)
+        .await
+        .map_err(|e| format!("flight failed: {e}"))?;
     let samples = truth::read(&rec.truth_log).map_err(|e| e.to_string())?;
     let polyline = mission_file::reference_polyline(&rec.items, &rec.home);
     let metrics = path_metrics(&samples, &polyline).map_err(|e| e.to_string())?;
@@ -203,7 +269,11 @@ pub async fn run(program: PathBuf, a: DemoArgs) -> Result<DemoSummary, String> {
     let summary = summarize(a.controller, &rec, &metrics, mass_true);
     print_summary(&summary);
     let png = a.out.join("path.png");
-    let title = format!("MPC autopilot ({:?}): flown path (truth) vs mission", a.controller).to_lowercase();
+    let title = format!(
+        "MPC autopilot ({:?}): flown path (truth) vs mission",
+        a.controller
+    )
+    .to_lowercase();
     crate::plot::path_figure(&png, &title, &polyline, &samples).map_err(|e| e.to_string())?;
     println!("wrote {} and {}", png.display(), rec.truth_log.display());
     if let Some(path) = &a.summary_json {

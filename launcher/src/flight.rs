@@ -38,10 +38,10 @@ pub struct FlightRecord {
     pub items: Vec<MissionItem>,
     /// Home, as the vehicle reported it.
     pub home: GeoPoint,
-    /// Every controller solve time the autopilot reported (`MPC_SOLVEUS`), µs.
+    /// Every controller solve time the autopilot reported (`MPC_SOLVUS`), µs.
     pub solve_us: Vec<f64>,
-    /// Last extra-mass estimate (`MPC_MASS`), kg.
-    pub mass_est_kg: Option<f64>,
+    /// Extra-mass estimates (`MPC_MASS`), kg, with the vehicle time (plant time) they were reported at, s.
+    pub mass_est_kg: Vec<(f64, f64)>,
     /// Last soft-constraint count (`MPC_SOFT`).
     pub softened: Option<f64>,
     /// Last fallback count (`MPC_FALLBK`).
@@ -95,19 +95,26 @@ fn to_wire(items: &[MissionItem]) -> Result<Vec<Item>, FlightError> {
 
 fn named_value(msg: &MavMessage) -> Option<(String, f64)> {
     match msg {
-        MavMessage::NAMED_VALUE_FLOAT(n) => Some((sitl_harness::client::text_of(&n.name), n.value as f64)),
+        MavMessage::NAMED_VALUE_FLOAT(n) => {
+            Some((sitl_harness::client::text_of(&n.name), n.value as f64))
+        }
         _ => None,
     }
 }
 
 /// Fly one mission end to end. `program` runs the plant and the autopilot (`mpc-sitl plant|autopilot`).
 pub async fn fly(program: &PathBuf, opts: &FlightOptions) -> Result<FlightRecord, FlightError> {
-    let mut sitl_opts = SitlOptions::new(Program::new(program, &["plant"]), Program::new(program, &["autopilot"]));
+    let mut sitl_opts = SitlOptions::new(
+        Program::new(program, &["plant"]),
+        Program::new(program, &["autopilot"]),
+    );
     sitl_opts.plant_args = opts.plant_args.clone();
     sitl_opts.autopilot_args = opts.autopilot_args.clone();
     sitl_opts.truth_log = Some(opts.truth_log.clone());
     let mut sitl = Sitl::start(sitl_opts).await?;
-    let client = sitl.mavsdk_client().expect("a fresh Sitl has its MAVSDK socket");
+    let client = sitl
+        .mavsdk_client()
+        .expect("a fresh Sitl has its MAVSDK socket");
     let result = fly_with(&client, opts).await;
     drop(client);
     let truth_log = sitl.stop().await;
@@ -121,7 +128,11 @@ async fn fly_with(client: &Client, opts: &FlightOptions) -> Result<FlightRecord,
     let mut rx = client.subscribe();
     client.wait_heartbeat(Duration::from_secs(30)).await?;
     let h = client.home().await?;
-    let home = GeoPoint { lat_deg: h.latitude as f64 * 1e-7, lon_deg: h.longitude as f64 * 1e-7, alt_m: h.altitude as f64 * 1e-3 };
+    let home = GeoPoint {
+        lat_deg: h.latitude as f64 * 1e-7,
+        lon_deg: h.longitude as f64 * 1e-7,
+        alt_m: h.altitude as f64 * 1e-3,
+    };
     let items = match &opts.mission {
         Some(items) => items.clone(),
         None => mission_file::letters_mission(&home, opts.scale, opts.takeoff_alt_m),
@@ -136,6 +147,13 @@ async fn fly_with(client: &Client, opts: &FlightOptions) -> Result<FlightRecord,
             matches!(c.latest(1), Some(MavMessage::SYS_STATUS(s)) if s.onboard_control_sensors_health.bits() & (1 << 28) != 0)
         })
         .await?;
+    // Every controller step's solve time: NAMED_VALUE_FLOAT at twice the control rate.
+    client
+        .command_ok(
+            MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL,
+            [251.0, 50_000.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        )
+        .await?;
     client.arm().await?;
     client.start_mission().await?;
     let wall0 = Instant::now();
@@ -144,7 +162,7 @@ async fn fly_with(client: &Client, opts: &FlightOptions) -> Result<FlightRecord,
         items: items.clone(),
         home,
         solve_us: Vec::new(),
-        mass_est_kg: None,
+        mass_est_kg: Vec::new(),
         softened: None,
         fallbacks: None,
         sim_s: 0.0,
@@ -160,8 +178,8 @@ async fn fly_with(client: &Client, opts: &FlightOptions) -> Result<FlightRecord,
             Ok(Ok(m)) => {
                 if let Some((name, v)) = named_value(&m.msg) {
                     match name.as_str() {
-                        "MPC_SOLVEUS" => rec.solve_us.push(v),
-                        "MPC_MASS" => rec.mass_est_kg = Some(v),
+                        "MPC_SOLVUS" => rec.solve_us.push(v),
+                        "MPC_MASS" if v.is_finite() => rec.mass_est_kg.push((now_s, v)),
                         "MPC_SOFT" => rec.softened = Some(v),
                         "MPC_FALLBK" => rec.fallbacks = Some(v),
                         _ => {}
@@ -176,17 +194,26 @@ async fn fly_with(client: &Client, opts: &FlightOptions) -> Result<FlightRecord,
                 }
             }
             Ok(Err(tokio::sync::broadcast::error::RecvError::Lagged(_))) => {}
-            Ok(Err(_)) | Err(_) => return Err(sitl_harness::ClientError::Timeout("telemetry stopped".into()).into()),
+            Ok(Err(_)) | Err(_) => {
+                return Err(sitl_harness::ClientError::Timeout("telemetry stopped".into()).into())
+            }
         }
         if opts.progress && Instant::now() >= next_print {
             next_print += Duration::from_secs(1);
-            println!("{}", status_line(client, now_s - t0, &home, &polyline, items.len()));
+            println!(
+                "{}",
+                status_line(client, now_s - t0, &home, &polyline, items.len())
+            );
         }
         if now_s - t0 > 1.0 && !client.armed() {
             break;
         }
         if now_s - t0 > opts.timeout_vehicle_s {
-            return Err(sitl_harness::ClientError::Timeout(format!("mission not done after {} s vehicle time", opts.timeout_vehicle_s)).into());
+            return Err(sitl_harness::ClientError::Timeout(format!(
+                "mission not done after {} s vehicle time",
+                opts.timeout_vehicle_s
+            ))
+            .into());
         }
     }
     rec.sim_s = client.vehicle_time_s().unwrap_or(t0) - t0;
@@ -195,7 +222,13 @@ async fn fly_with(client: &Client, opts: &FlightOptions) -> Result<FlightRecord,
 }
 
 /// One line: vehicle time, mode, mission item, position, distance to the reference polyline.
-fn status_line(client: &Client, t_s: f64, home: &GeoPoint, polyline: &[[f64; 3]], n_items: usize) -> String {
+fn status_line(
+    client: &Client,
+    t_s: f64,
+    home: &GeoPoint,
+    polyline: &[[f64; 3]],
+    n_items: usize,
+) -> String {
     let mode = match client.px4_mode() {
         Some((4, 2)) => "TAKEOFF",
         Some((4, 3)) => "HOLD",
@@ -211,7 +244,11 @@ fn status_line(client: &Client, t_s: f64, home: &GeoPoint, polyline: &[[f64; 3]]
     };
     let pos = match client.latest(33) {
         Some(MavMessage::GLOBAL_POSITION_INT(g)) => {
-            let p = GeoPoint { lat_deg: g.lat as f64 * 1e-7, lon_deg: g.lon as f64 * 1e-7, alt_m: g.alt as f64 * 1e-3 };
+            let p = GeoPoint {
+                lat_deg: g.lat as f64 * 1e-7,
+                lon_deg: g.lon as f64 * 1e-7,
+                alt_m: g.alt as f64 * 1e-3,
+            };
             Some(p.to_local_enu(home))
         }
         _ => None,

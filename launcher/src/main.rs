@@ -35,7 +35,11 @@ enum Cmd {
 }
 
 fn runtime() -> tokio::runtime::Runtime {
-    tokio::runtime::Builder::new_multi_thread().worker_threads(1).enable_all().build().expect("tokio runtime")
+    tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(1)
+        .enable_all()
+        .build()
+        .expect("tokio runtime")
 }
 
 fn main() -> ExitCode {
@@ -55,8 +59,12 @@ fn main() -> ExitCode {
         }
     };
     match cli.cmd {
-        Cmd::Plant { args } => sitl_plant::main_with_args(sitl_plant::Args::parse_from(std::iter::once("sitl-plant".to_string()).chain(args))),
-        Cmd::Autopilot { args } => autopilot::main_with_args(autopilot::Args::parse_from(std::iter::once("autopilot".to_string()).chain(args))),
+        Cmd::Plant { args } => sitl_plant::main_with_args(sitl_plant::Args::parse_from(
+            std::iter::once("sitl-plant".to_string()).chain(args),
+        )),
+        Cmd::Autopilot { args } => autopilot::main_with_args(autopilot::Args::parse_from(
+            std::iter::once("autopilot".to_string()).chain(args),
+        )),
         Cmd::Demo(a) => report(runtime().block_on(demo::run(program, a)).map(|_| ())),
         Cmd::Bench(a) => report(runtime().block_on(bench::run(program, a)).map(|_| ())),
         Cmd::Sim(a) => report(runtime().block_on(sim::run(program, a))),

@@ -42,7 +42,11 @@ pub struct SimArgs {
     pub autopilot_args: Vec<String>,
 }
 
-async fn spawn(program: &PathBuf, args: Vec<String>, prefix: &'static str) -> Result<(Child, String), String> {
+async fn spawn(
+    program: &PathBuf,
+    args: Vec<String>,
+    prefix: &'static str,
+) -> Result<(Child, String), String> {
     let mut child = Command::new(program)
         .args(&args)
         .stdin(Stdio::null())
@@ -57,19 +61,33 @@ async fn spawn(program: &PathBuf, args: Vec<String>, prefix: &'static str) -> Re
         match lines.next_line().await {
             Ok(Some(l)) if l.starts_with(prefix) => break l,
             Ok(Some(_)) => continue,
-            _ => return Err(format!("{} {} exited before it listened", program.display(), args.join(" "))),
+            _ => {
+                return Err(format!(
+                    "{} {} exited before it listened",
+                    program.display(),
+                    args.join(" ")
+                ))
+            }
         }
     };
-    tokio::spawn(async move { while let Ok(Some(l)) = lines.next_line().await {
-        println!("{l}");
-    } });
+    tokio::spawn(async move {
+        while let Ok(Some(l)) = lines.next_line().await {
+            println!("{l}");
+        }
+    });
     Ok((child, line))
 }
 
 async fn terminate(child: &mut Child) {
     if let Some(pid) = child.id() {
-        let _ = std::process::Command::new("kill").arg("-TERM").arg(pid.to_string()).status();
-        if tokio::time::timeout(std::time::Duration::from_secs(5), child.wait()).await.is_ok() {
+        let _ = std::process::Command::new("kill")
+            .arg("-TERM")
+            .arg(pid.to_string())
+            .status();
+        if tokio::time::timeout(std::time::Duration::from_secs(5), child.wait())
+            .await
+            .is_ok()
+        {
             return;
         }
     }
@@ -82,29 +100,52 @@ pub async fn run(program: PathBuf, a: SimArgs) -> Result<(), String> {
     let mut children = Vec::new();
     for k in a.instance..a.instance + a.count {
         let mut pargs: Vec<String> = vec!["plant".into(), "--instance".into(), k.to_string()];
-        pargs.extend(["--truth-log".into(), a.out.join(format!("truth-{k}.csv")).display().to_string()]);
+        pargs.extend([
+            "--truth-log".into(),
+            a.out.join(format!("truth-{k}.csv")).display().to_string(),
+        ]);
         if !a.lockstep {
             pargs.extend(["--realtime".into(), "--speed".into(), a.speed.to_string()]);
         }
         if let Some(m) = a.payload_kg {
-            pargs.extend(["--payload-kg".into(), m.to_string(), "--payload-at".into(), a.payload_at.to_string()]);
+            pargs.extend([
+                "--payload-kg".into(),
+                m.to_string(),
+                "--payload-at".into(),
+                a.payload_at.to_string(),
+            ]);
         }
         if let Some(b) = a.bias {
-            pargs.extend(["--bias".into(), b.to_string(), "--bias-at".into(), a.bias_at.to_string()]);
+            pargs.extend([
+                "--bias".into(),
+                b.to_string(),
+                "--bias-at".into(),
+                a.bias_at.to_string(),
+            ]);
         }
         let (plant, pl) = spawn(&program, pargs, "sitl-plant listening").await?;
         let mut aargs: Vec<String> = vec!["autopilot".into(), "--instance".into(), k.to_string()];
         aargs.extend(a.autopilot_args.iter().cloned());
         let (autopilot, al) = spawn(&program, aargs, "autopilot listening").await?;
         println!("vehicle {k}: system id {}", k + 1);
-        println!("  MAVSDK:          udpin://0.0.0.0:{}   (mavsdk System().connect)", 14540 + k);
+        println!(
+            "  MAVSDK:          udpin://0.0.0.0:{}   (mavsdk System().connect)",
+            14540 + k
+        );
         println!("  ground stations: UDP 14550 (QGroundControl, MAVProxy --master=udpin:0.0.0.0:14550, pymavlink udpin:0.0.0.0:14550)");
         println!("  {pl}");
         println!("  {al}");
         children.push(plant);
         children.push(autopilot);
     }
-    println!("simulator running ({}); ctrl-c to stop", if a.lockstep { "lockstep".to_string() } else { format!("real time x{}", a.speed) });
+    println!(
+        "simulator running ({}); ctrl-c to stop",
+        if a.lockstep {
+            "lockstep".to_string()
+        } else {
+            format!("real time x{}", a.speed)
+        }
+    );
     let _ = tokio::signal::ctrl_c().await;
     println!("stopping");
     for c in children.iter_mut().rev() {

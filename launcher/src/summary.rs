@@ -1,7 +1,7 @@
 //! Flight metrics judged on the plant's truth, against the reference polyline of the mission.
 //!
-//! The letters stretch runs from the moment the vehicle is at the first corner at its altitude to
-//! its closest approach to the last corner. Over that stretch:
+//! The letters stretch runs from the moment the vehicle, at the first corner at its altitude, sets
+//! off along the path to its closest approach to the last corner. Over that stretch:
 //! - cross-track error: horizontal distance from each flown point to the nearest point of the polyline;
 //! - corner miss: for each corner, the horizontal distance to the nearest point of the flown path
 //!   (the path between samples is taken as straight);
@@ -60,7 +60,10 @@ fn point_segment(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> (f64, f64) {
 
 /// Horizontal distance from `p` to the polyline (infinite if it has fewer than 2 points).
 pub fn distance_to_polyline(p: [f64; 2], polyline: &[[f64; 3]]) -> f64 {
-    polyline.windows(2).map(|w| point_segment(p, xy(&w[0]), xy(&w[1])).0).fold(f64::INFINITY, f64::min)
+    polyline
+        .windows(2)
+        .map(|w| point_segment(p, xy(&w[0]), xy(&w[1])).0)
+        .fold(f64::INFINITY, f64::min)
 }
 
 fn xy(p: &[f64; 3]) -> [f64; 2] {
@@ -85,12 +88,17 @@ pub fn path_metrics(
                 .acos()
         })
         .fold(0.0, f64::max);
-    let i0 = samples
+    // At the first corner at its altitude, then the moment the vehicle sets off along the path
+    // (so the end of the climb to the first corner does not count as tracking error).
+    let at_first = samples
         .iter()
         .position(|s| {
-            dist2(xy(&s.pos_enu_m), xy(&first)) < 0.1 && (s.pos_enu_m[2] - first[2]).abs() < 0.05
+            dist2(xy(&s.pos_enu_m), xy(&first)) < 0.1 && (s.pos_enu_m[2] - first[2]).abs() < 0.1
         })
         .ok_or(SummaryError::NeverStarted)?;
+    let i0 = (at_first..samples.len())
+        .find(|&i| dist2(xy(&samples[i].pos_enu_m), xy(&first)) >= 0.01)
+        .map_or(at_first, |i| i.saturating_sub(1).max(at_first));
     let i1 = (i0..samples.len())
         .min_by(|&a, &b| {
             let da = dist2(xy(&samples[a].pos_enu_m), xy(&last));
@@ -99,6 +107,7 @@ pub fn path_metrics(
         })
         .unwrap_or(i0);
     let stretch = &samples[i0..=i1];
+    let with_arrival = &samples[at_first..=i1];
 
     let segs = reference.len() - 1;
     let seg_start_s: Vec<f64> = reference
@@ -117,13 +126,16 @@ pub fn path_metrics(
         sum_ct2 += ct * ct;
         max_ct = max_ct.max(ct);
         // Progress: the current or one of the next two segments, nearest first; where strokes
-        // overlap (distances tie) the candidate closest in arc length to the last progress wins.
+        // overlap (distances tie) the candidate closest ahead in arc length wins.
         let mut best = (f64::INFINITY, progress_seg, 0.0, progress_s);
         for k in progress_seg..(progress_seg + 3).min(segs) {
             let (a, b) = (xy(&reference[k]), xy(&reference[k + 1]));
             let (d, t) = point_segment(p, a, b);
             let s_c = seg_start_s[k] + t * dist2(a, b);
-            let cost = d + 0.01 * (s_c - progress_s).abs();
+            // Going back along the path costs a hundred times more than going on: at a reversal
+            // (the C's bottom stroke) the vehicle turns short of the corner, and progress must
+            // continue on the returning stroke rather than run back along the outgoing one.
+            let cost = d + 0.01 * (s_c - progress_s).max(0.0) + (progress_s - s_c).max(0.0);
             if cost < best.0 {
                 best = (cost, k, t, s_c);
             }
@@ -137,10 +149,10 @@ pub fn path_metrics(
     let corner_miss_m: Vec<f64> = reference
         .iter()
         .map(|c| {
-            if stretch.len() == 1 {
-                return dist2(xy(&stretch[0].pos_enu_m), xy(c));
+            if with_arrival.len() == 1 {
+                return dist2(xy(&with_arrival[0].pos_enu_m), xy(c));
             }
-            stretch
+            with_arrival
                 .windows(2)
                 .map(|w| point_segment(xy(c), xy(&w[0].pos_enu_m), xy(&w[1].pos_enu_m)).0)
                 .fold(f64::INFINITY, f64::min)

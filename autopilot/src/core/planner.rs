@@ -49,6 +49,29 @@ pub struct Target {
     pub limits: Limits,
 }
 
+/// Speed at which a vehicle accelerating at `accel_m_s2` turns from `dir_in` onto `leg_out`
+/// deviating about `tolerance_m` from the corner: the velocity change 2 v sin(θ/2) takes
+/// 2 v sin(θ/2) / a, during which the vehicle drifts about v^2 sin(θ/2) / a off the corner;
+/// scaled by cos(θ/2) so that the sharper the turn, the slower (a reversal stops).
+fn corner_speed_m_s(
+    dir_in: &Vector3<f64>,
+    leg_out: &Vector3<f64>,
+    accel_m_s2: f64,
+    tolerance_m: f64,
+) -> f64 {
+    let Some(dir_out) = leg_out.try_normalize(1e-9) else {
+        return f64::INFINITY;
+    };
+    let half_sin = ((1.0 - dir_in.dot(&dir_out)) / 2.0).max(0.0).sqrt();
+    if half_sin < 1e-6 {
+        return f64::INFINITY;
+    }
+    // The cos(θ/2) factor brings the speed to zero for a reversal, which no vehicle turns in
+    // place; measured on the letters it keeps the miss of sharp corners within the tolerance.
+    let half_cos = (1.0 - half_sin * half_sin).max(0.0).sqrt();
+    (accel_m_s2 * tolerance_m.max(0.005) / half_sin).sqrt() * half_cos
+}
+
 /// The reference's state.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Planner {
@@ -78,85 +101,97 @@ impl Planner {
         }
     }
 
-    /// Advance one step `dt_s` towards `targets[0]`, switching to the next fly-through target
-    /// when within its radius. Returns how many targets were passed (0 or 1).
+    /// Advance one step `dt_s` along the path to `targets[0]`, switching to the next target when
+    /// the reference reaches it. Returns how many targets were passed (0 or 1).
+    ///
+    /// The reference moves along the straight legs between targets, so it is the polyline itself,
+    /// time-parametrised: its speed along the path accelerates and brakes within `accel_m_s2`, and
+    /// arrives at a fly-through corner no faster than the speed at which a vehicle with that
+    /// acceleration turns within the waypoint's pass radius (the acceptance radius is the corner
+    /// tolerance); at a stop target it arrives at rest.
     pub fn advance(&mut self, targets: &[Target], dt_s: f64) -> usize {
         let Some(t) = targets.first() else {
-            // Nothing to chase: brake to a stop.
-            self.chase(
-                &Target {
-                    pos_enu_m: self.pos_enu_m + self.vel_enu_m_s * 0.0,
-                    yaw_rad: None,
-                    pass_radius_m: None,
-                    limits: Limits::default(),
-                },
-                false,
-                dt_s,
-            );
+            // Nothing to chase: brake to a stop where we are.
+            let speed = (self.vel_enu_m_s.norm() - Limits::default().accel_m_s2 * dt_s).max(0.0);
+            let dir = self
+                .vel_enu_m_s
+                .try_normalize(1e-12)
+                .unwrap_or_else(Vector3::zeros);
+            self.vel_enu_m_s = dir * speed;
+            self.pos_enu_m += self.vel_enu_m_s * dt_s;
             return 0;
         };
-        let mut passed = 0;
-        let mut tgt = *t;
-        if let Some(r) = t.pass_radius_m {
-            if (t.pos_enu_m - self.pos_enu_m).norm() <= r && targets.len() > 1 {
-                passed = 1;
-                tgt = targets[1];
-            }
+        let next = targets.get(1).filter(|_| t.pass_radius_m.is_some());
+        let arrived = self.follow(t, next, dt_s);
+        if arrived && next.is_some() {
+            1
+        } else {
+            0
         }
-        let fly_through = tgt.pass_radius_m.is_some() && targets.len() > passed + 1;
-        self.chase(&tgt, fly_through, dt_s);
-        passed
     }
 
-    fn chase(&mut self, t: &Target, fly_through: bool, dt_s: f64) {
+    /// One step along the leg to `t`; true when the reference is at `t`.
+    fn follow(&mut self, t: &Target, next: Option<&Target>, dt_s: f64) -> bool {
         let lim = &t.limits;
+        let a = lim.accel_m_s2;
         let d = t.pos_enu_m - self.pos_enu_m;
         let dist = d.norm();
-        let mut v_des = Vector3::zeros();
-        if dist > 1e-9 {
-            let dir = d / dist;
-            // Brake so that we can stop at the target (sqrt(2 a d)), and never overshoot in one step.
-            // Discrete-time braking speed: stopping in steps of a*dt covers v (v + a dt) / (2a) <= d.
-            let adt = lim.accel_m_s2 * dt_s;
-            let brake = if fly_through {
-                f64::INFINITY
-            } else {
-                0.5 * (-adt + (adt * adt + 8.0 * lim.accel_m_s2 * dist).sqrt())
-            };
-            let mut v = dir * brake.min(dist / dt_s).min(1e3);
-            let vxy = (v.x * v.x + v.y * v.y).sqrt();
-            if vxy > lim.speed_xy_m_s {
-                v *= lim.speed_xy_m_s / vxy;
-            }
-            let vz_max = if v.z > 0.0 {
-                lim.speed_up_m_s
-            } else {
-                lim.speed_down_m_s
-            };
-            if v.z.abs() > vz_max {
-                v *= vz_max / v.z.abs();
-            }
-            v_des = v;
-        }
-        let mut a = (v_des - self.vel_enu_m_s) / dt_s;
-        let an = a.norm();
-        if an > lim.accel_m_s2 {
-            a *= lim.accel_m_s2 / an;
-        }
-        self.vel_enu_m_s += a * dt_s;
-        self.pos_enu_m += self.vel_enu_m_s * dt_s;
-        if !fly_through
-            && (t.pos_enu_m - self.pos_enu_m).norm() < 1e-4
-            && self.vel_enu_m_s.norm() < 1e-3
-        {
-            self.pos_enu_m = t.pos_enu_m;
-            self.vel_enu_m_s = Vector3::zeros();
-        }
         if let Some(y) = t.yaw_rad {
             let e = wrap_pi(y - self.yaw_rad);
             let step = lim.yaw_rate_rad_s * dt_s;
             self.yaw_rad = wrap_pi(self.yaw_rad + e.clamp(-step, step));
         }
+        if dist < 1e-9 {
+            self.pos_enu_m = t.pos_enu_m;
+            if next.is_none() {
+                // At rest on the target: what is left of the arrival speed decays within the limit.
+                let left = (self.vel_enu_m_s.norm() - a * dt_s).max(0.0);
+                self.vel_enu_m_s = self
+                    .vel_enu_m_s
+                    .try_normalize(1e-12)
+                    .unwrap_or_else(Vector3::zeros)
+                    * left;
+            }
+            return true;
+        }
+        let dir = d / dist;
+        let corner_speed = match next {
+            Some(n) => corner_speed_m_s(
+                &dir,
+                &(n.pos_enu_m - t.pos_enu_m),
+                a,
+                t.pass_radius_m.unwrap_or(0.0),
+            ),
+            None => 0.0,
+        };
+        // Largest speed from which braking in steps of a*dt still meets the corner speed
+        // (v (v + a dt) / (2a) <= dist + v_c^2 / (2a)).
+        let adt = a * dt_s;
+        let brake =
+            0.5 * (-adt + (adt * adt + 8.0 * a * dist + 4.0 * corner_speed * corner_speed).sqrt());
+        let dir_xy = (dir.x * dir.x + dir.y * dir.y).sqrt();
+        let vz_max = if dir.z > 0.0 {
+            lim.speed_up_m_s
+        } else {
+            lim.speed_down_m_s
+        };
+        let cruise = (lim.speed_xy_m_s / dir_xy.max(1e-9)).min(vz_max / dir.z.abs().max(1e-9));
+        let speed = (self.vel_enu_m_s.norm() + adt).min(brake).min(cruise);
+        if speed * dt_s >= dist {
+            self.pos_enu_m = t.pos_enu_m;
+            // The last step moves only the remaining distance; at a stop target the speed then
+            // decays within the limit (see above) rather than dropping to zero at once.
+            self.vel_enu_m_s = dir
+                * if next.is_some() {
+                    speed
+                } else {
+                    (self.vel_enu_m_s.norm() - adt).max(0.0)
+                };
+            return true;
+        }
+        self.vel_enu_m_s = dir * speed;
+        self.pos_enu_m += self.vel_enu_m_s * dt_s;
+        false
     }
 
     /// The reference at now + k dt for k = 0..=n, written into `out` (cleared first).

@@ -950,3 +950,18 @@ impl Vehicle {
         self.stats.solve_us = us;
     }
 }
+
+#[cfg(test)]
+mod param_default_tests {
+    use super::*;
+
+    /// The parameter table's defaults are the tuned controller of `control::CascadeConfig::default`
+    /// (one tuning, not two that drift apart).
+    #[test]
+    fn default_parameters_build_the_tuned_cascade() {
+        assert_eq!(
+            Vehicle::cascade_config(&ParamTable::new()),
+            CascadeConfig::default()
+        );
+    }
+}

@@ -1,6 +1,7 @@
 //! The shell: owns the sockets, the wall clock and the one [`Vehicle`]; one task, one `select!`
-//! loop, so the core needs no locks. Vehicle time comes from the plant's `time_usec`; heartbeats,
-//! telemetry rates and protocol timeouts run on the wall clock, as the clients' timeouts do.
+//! loop, so the core needs no locks. Vehicle time comes from the plant's `time_usec`; protocol
+//! timeouts and link watchdogs run on the wall clock, as the clients' timeouts do; heartbeats and
+//! stream rates run on the faster of the two (see `TelemetryClock`).
 
 use super::command::{self, Cmd, Follow};
 use super::gcs_link::GcsLink;
@@ -78,6 +79,35 @@ struct Shell {
     ground_truth: Option<HIL_STATE_QUATERNION_DATA>,
     next_heartbeat_s: f64,
     gcs_lost_reported: bool,
+    telemetry_clock: TelemetryClock,
+}
+
+/// The clock heartbeats and stream rates run on: it advances by the larger of the wall-clock and
+/// the vehicle-time steps. In real time both agree; in a lockstep run faster than real time the
+/// streams keep their rates in vehicle time (as PX4 in lockstep does), so a recorder sees every
+/// second of the flight; while the vehicle is paused, heartbeats still go out on the wall clock,
+/// which is what keeps MAVSDK's 3 s link timeout happy.
+#[derive(Clone, Copy, Debug, Default)]
+struct TelemetryClock {
+    now_s: f64,
+    last_wall_s: f64,
+    last_vehicle_s: Option<f64>,
+}
+
+impl TelemetryClock {
+    fn advance(&mut self, wall_s: f64, vehicle_s: Option<f64>) -> f64 {
+        let dw = (wall_s - self.last_wall_s).max(0.0);
+        let dv = match (vehicle_s, self.last_vehicle_s) {
+            (Some(v), Some(last)) => (v - last).max(0.0),
+            _ => 0.0,
+        };
+        self.last_wall_s = wall_s;
+        if vehicle_s.is_some() {
+            self.last_vehicle_s = vehicle_s;
+        }
+        self.now_s += dw.max(dv);
+        self.now_s
+    }
 }
 
 fn now_s(t0: Instant) -> f64 {
@@ -153,6 +183,7 @@ pub async fn run(cfg: Config, shutdown: impl Future<Output = ()>) -> Result<(), 
         last_state_usec: None,
         ground_truth: None,
         next_heartbeat_s: 0.0,
+        telemetry_clock: TelemetryClock::default(),
         gcs_lost_reported: false,
     };
     let mut tick = tokio::time::interval(Duration::from_millis(10));
@@ -337,6 +368,10 @@ impl Shell {
             ));
             let _ = self.plant.try_send_to(&f, self.plant_addr);
             self.last_answered_usec = Some(s.time_usec);
+            let tel = self
+                .telemetry_clock
+                .advance(now, Some(s.time_usec as f64 * 1e-6));
+            self.publish(tel);
             self.flush_notes();
         }
     }
@@ -568,13 +603,10 @@ impl Shell {
         self.flush_notes();
     }
 
-    // ---- wall-clock tick -----------------------------------------------------------------------
-
-    fn on_tick(&mut self) {
-        let now = now_s(self.t0);
-        // Heartbeats, 1 Hz wall clock, also to the plant (which answers the last sender).
-        if now >= self.next_heartbeat_s {
-            self.next_heartbeat_s = now + 1.0;
+    /// Heartbeats (1 Hz) and the streams that are due on the telemetry clock.
+    fn publish(&mut self, tel_s: f64) {
+        if tel_s >= self.next_heartbeat_s {
+            self.next_heartbeat_s = tel_s + 1.0;
             let snap = self.snapshot();
             if let Some(hb) = heartbeat::encode(&snap) {
                 self.broadcast(&hb);
@@ -582,6 +614,32 @@ impl Shell {
                 let _ = self.plant.try_send_to(&f, self.plant_addr);
             }
         }
+        // Streams: the snapshot is only taken when something is due (this runs every plant step).
+        let due: Vec<Vec<usize>> = self.links.iter_mut().map(|l| l.rates.due(tel_s)).collect();
+        if due.iter().all(Vec::is_empty) {
+            return;
+        }
+        let snap = self.snapshot();
+        for (l, due) in self.links.iter_mut().zip(due) {
+            for i in due {
+                let s = &STREAMS[i];
+                if s.id == 251 {
+                    for m in controller::encode_all(&snap) {
+                        l.send(&m);
+                    }
+                } else if let Some(m) = (s.encode)(&snap) {
+                    l.send(&m);
+                }
+            }
+        }
+    }
+
+    // ---- wall-clock tick -----------------------------------------------------------------------
+
+    fn on_tick(&mut self) {
+        let now = now_s(self.t0);
+        let tel = self.telemetry_clock.advance(now, None);
+        self.publish(tel);
         // Plant watchdog.
         if let Some(t) = self.last_plant_s {
             let timeout = self.v.params.get("COM_PLANT_LOSS_T");
@@ -604,20 +662,6 @@ impl Shell {
         // Mission protocol timeouts.
         let outs = self.mission.on_tick(now);
         self.mission_out(outs);
-        // Streams.
-        let snap = self.snapshot();
-        for l in &mut self.links {
-            for i in l.rates.due(now) {
-                let s = &STREAMS[i];
-                if s.id == 251 {
-                    for m in controller::encode_all(&snap) {
-                        l.send(&m);
-                    }
-                } else if let Some(m) = (s.encode)(&snap) {
-                    l.send(&m);
-                }
-            }
-        }
         self.flush_notes();
         let _ = char_array::<1>; // keep the helper in scope for encoders
     }

@@ -45,6 +45,9 @@ pub struct Frame {
     pub home: GeoPoint,
 }
 
+/// How many points ahead the reference sees (the preview spans N Ts, a few corners at most).
+const MAX_LOOKAHEAD: usize = 16;
+
 /// A running mission.
 #[derive(Clone, Debug, PartialEq)]
 pub struct MissionExec {
@@ -56,8 +59,9 @@ pub struct MissionExec {
     jumps: Vec<u32>,
     /// MISSION_ITEM_REACHED events not yet sent.
     reached: Vec<u16>,
-    /// The reference passed the current fly-through point and chases the next one.
-    ref_passed: bool,
+    /// How many fly-through points the reference has passed beyond the current item (the vehicle
+    /// lags the reference, which flies the path ahead).
+    ref_passes: usize,
     /// Closest the estimate came to the current fly-through point, m.
     min_dist_m: f64,
     /// Last point flown to (holding there between items).
@@ -76,7 +80,7 @@ impl MissionExec {
             speed_xy_m_s: None,
             jumps: vec![0; n_items],
             reached: vec![],
-            ref_passed: false,
+            ref_passes: 0,
             min_dist_m: f64::INFINITY,
             last_pos: None,
             yaw_rad: None,
@@ -112,7 +116,7 @@ impl MissionExec {
     /// The planner reports it passed the first target (a fly-through point).
     pub fn on_ref_passed(&mut self) {
         if matches!(self.phase, Phase::Fly { .. }) {
-            self.ref_passed = true;
+            self.ref_passes += 1;
         }
     }
 
@@ -131,23 +135,34 @@ impl MissionExec {
     fn advance(&mut self, items: &[MissionItem]) {
         self.reached.push(self.current as u16);
         self.current += 1;
+        // The reference's lead over the mission shrinks by the fly-through point just reached.
+        self.ref_passes = if matches!(self.phase, Phase::Fly { .. }) {
+            self.ref_passes.saturating_sub(1)
+        } else {
+            0
+        };
         self.phase = Phase::Enter;
-        self.ref_passed = false;
         self.min_dist_m = f64::INFINITY;
         if self.current >= items.len() {
             self.finished = Some(Finish::Hold);
         }
     }
 
-    /// The next fly-through point after the current one, for the reference to turn towards.
+    /// The points after the current one that the reference flies through without stopping, then
+    /// the first one it stops at (at most `MAX_LOOKAHEAD`), so the reference and its preview follow
+    /// the whole path ahead.
     fn lookahead(
         &self,
         cfg: &NavConfig,
         fr: &Frame,
         items: &[MissionItem],
         inp: &NavInput,
-    ) -> Option<Target> {
+    ) -> Vec<Target> {
+        let mut out: Vec<Target> = Vec::new();
         for it in items.iter().skip(self.current + 1) {
+            if out.len() >= MAX_LOOKAHEAD {
+                break;
+            }
             match it {
                 MissionItem::ChangeSpeed { .. } | MissionItem::Ignored { .. } => continue,
                 MissionItem::Waypoint { .. }
@@ -160,14 +175,33 @@ impl MissionExec {
                         } => Some(yaw_enu_from_heading(*h)),
                         _ => None,
                     };
-                    let mut p = self.local(fr, it)?;
+                    let Some(mut p) = self.local(fr, it) else {
+                        break;
+                    };
                     p.z = p.z.max(inp.home_enu_m.z + 0.5);
-                    return Some(stop_at(cfg, p, yaw.or(self.yaw_rad)));
+                    let through = match it {
+                        MissionItem::Waypoint {
+                            hold_s,
+                            accept_radius_m,
+                            ..
+                        } if *hold_s <= 0.0 => Some(accept_radius_m.unwrap_or(cfg.accept_radius_m)),
+                        _ => None,
+                    };
+                    let mut t = stop_at(cfg, p, yaw.or(self.yaw_rad));
+                    t.pass_radius_m = through;
+                    out.push(t);
+                    if through.is_none() {
+                        break;
+                    }
                 }
-                _ => return None,
+                _ => break,
             }
         }
-        None
+        // The last point of the lookahead is where the reference stops unless more is known.
+        if let Some(last) = out.last_mut() {
+            last.pass_radius_m = None;
+        }
+        out
     }
 
     /// One step. Fills `targets` (first: what the reference chases now; then the lookahead).
@@ -319,10 +353,17 @@ impl MissionExec {
                     let ahead = if fly_through {
                         self.lookahead(&cfg_now, fr, items, inp)
                     } else {
-                        None
+                        Vec::new()
                     };
-                    let reached = if fly_through && ahead.is_some() {
-                        dist <= radius || (self.ref_passed && dist > self.min_dist_m + 0.5)
+                    let reached = if let Some(next) = ahead.first() {
+                        // Passed: within the radius, or the reference has gone on and the vehicle is
+                        // past the corner along the next leg (or clearly moving away from it).
+                        let leg = next.pos_enu_m - to;
+                        let beyond = leg.norm() > 1e-9 && (inp.pos_enu_m - to).dot(&leg) > 0.0;
+                        // The reference must have flown through the point first, so the path the
+                        // vehicle tracks goes through every corner.
+                        self.ref_passes > 0
+                            && (dist <= radius || beyond || dist > self.min_dist_m + 0.5)
                     } else {
                         dist <= radius && inp.vel_enu_m_s.norm() < 1.0
                     };
@@ -351,18 +392,15 @@ impl MissionExec {
                     let here_target = Target {
                         pos_enu_m: to,
                         yaw_rad: self.yaw_rad,
-                        pass_radius_m: if ahead.is_some() { Some(radius) } else { None },
+                        pass_radius_m: if ahead.is_empty() { None } else { Some(radius) },
                         limits: cfg_now.limits,
                     };
-                    if !self.ref_passed {
+                    // The path from here on, minus the points the reference already passed.
+                    let skip = self.ref_passes.min(ahead.len());
+                    if skip == 0 {
                         targets.push(here_target);
                     }
-                    if let Some(a) = ahead {
-                        targets.push(a);
-                    }
-                    if targets.is_empty() {
-                        targets.push(here_target);
-                    }
+                    targets.extend(ahead.into_iter().skip(skip.saturating_sub(1)));
                     return;
                 }
                 Phase::Hold { at, until_s } => {
