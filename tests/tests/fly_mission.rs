@@ -125,6 +125,21 @@ async fn arm_takeoff_mission_rtl_land_against_truth() {
             "truth passed {closest:.2} m from waypoint ({e}, {n}, {alt})"
         );
     }
+    // It tracks the mission: the square spans 0..8 m, corners included (PX4 checks a 5 m corridor).
+    let (xmin, xmax) = x
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+            (a.min(v), b.max(v))
+        });
+    let (ymin, ymax) = y
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+            (a.min(v), b.max(v))
+        });
+    assert!(
+        xmin > -1.5 && xmax < 9.5 && ymin > -1.5 && ymax < 9.5,
+        "left the square: x [{xmin:.2}, {xmax:.2}], y [{ymin:.2}, {ymax:.2}]"
+    );
     let zmax = z.iter().cloned().fold(0.0, f64::max);
     assert!(
         zmax > 4.5 && zmax < 6.0,

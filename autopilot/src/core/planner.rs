@@ -49,6 +49,21 @@ pub struct Target {
     pub limits: Limits,
 }
 
+/// The speed at which a fly-through point can be passed so that the turn onto the next leg
+/// (angle theta between `incoming` and `outgoing`) fits in about the acceptance radius `r` with the
+/// acceleration limit: the velocity change 2 v sin(theta/2) takes 2 v^2 sin(theta/2) / a of
+/// path, which should not exceed 2 r.
+pub fn corner_speed(incoming: &Vector3<f64>, outgoing: &Vector3<f64>, r: f64, lim: &Limits) -> f64 {
+    let (a, b) = (incoming.norm(), outgoing.norm());
+    if a < 1e-9 || b < 1e-9 {
+        return 0.0;
+    }
+    let cos = (incoming.dot(outgoing) / (a * b)).clamp(-1.0, 1.0);
+    let half_sin = ((1.0 - cos) / 2.0).sqrt();
+    let v = (lim.accel_m_s2 * r / half_sin.max(1e-6)).sqrt();
+    v.min(lim.speed_xy_m_s)
+}
+
 /// The reference's state.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Planner {
@@ -78,52 +93,64 @@ impl Planner {
         }
     }
 
-    /// Advance one step `dt_s` towards `targets[0]`, switching to the next fly-through target
-    /// when within its radius. Returns how many targets were passed (0 or 1).
+    /// Advance one step `dt_s` towards `targets[0]`, switching to the next target when within
+    /// the radius of a fly-through one. Returns how many targets were passed (0 or 1).
     pub fn advance(&mut self, targets: &[Target], dt_s: f64) -> usize {
-        let Some(t) = targets.first() else {
-            // Nothing to chase: brake to a stop.
-            self.chase(
-                &Target {
-                    pos_enu_m: self.pos_enu_m + self.vel_enu_m_s * 0.0,
-                    yaw_rad: None,
-                    pass_radius_m: None,
-                    limits: Limits::default(),
-                },
-                false,
-                dt_s,
-            );
+        let Some(t0) = targets.first() else {
+            // Nothing to chase: brake to a stop where we are.
+            let here = Target {
+                pos_enu_m: self.pos_enu_m,
+                yaw_rad: None,
+                pass_radius_m: None,
+                limits: Limits::default(),
+            };
+            self.chase(&here, 0.0, dt_s);
             return 0;
         };
         let mut passed = 0;
-        let mut tgt = *t;
-        if let Some(r) = t.pass_radius_m {
-            if (t.pos_enu_m - self.pos_enu_m).norm() <= r && targets.len() > 1 {
+        if let Some(r) = t0.pass_radius_m {
+            if (t0.pos_enu_m - self.pos_enu_m).norm() <= r && targets.len() > 1 {
                 passed = 1;
-                tgt = targets[1];
             }
         }
-        let fly_through = tgt.pass_radius_m.is_some() && targets.len() > passed + 1;
-        self.chase(&tgt, fly_through, dt_s);
+        let tgt = targets[passed];
+        let v_end = match (tgt.pass_radius_m, targets.get(passed + 1)) {
+            (Some(r), Some(next)) => corner_speed(
+                &(tgt.pos_enu_m - self.pos_enu_m),
+                &(next.pos_enu_m - tgt.pos_enu_m),
+                r,
+                &tgt.limits,
+            ),
+            _ => 0.0,
+        };
+        self.chase(&tgt, v_end, dt_s);
         passed
     }
 
-    fn chase(&mut self, t: &Target, fly_through: bool, dt_s: f64) {
+    fn chase(&mut self, t: &Target, v_end: f64, dt_s: f64) {
         let lim = &t.limits;
         let d = t.pos_enu_m - self.pos_enu_m;
         let dist = d.norm();
         let mut v_des = Vector3::zeros();
         if dist > 1e-9 {
             let dir = d / dist;
-            // Brake so that we can stop at the target (sqrt(2 a d)), and never overshoot in one step.
-            // Discrete-time braking speed: stopping in steps of a*dt covers v (v + a dt) / (2a) <= d.
-            let adt = lim.accel_m_s2 * dt_s;
-            let brake = if fly_through {
-                f64::INFINITY
+            // Discrete-time braking to v_end at the target: decelerating in steps of a*dt covers
+            // v (v + a dt) / (2a) - v_end^2 / (2a) <= d.
+            let a = lim.accel_m_s2;
+            let adt = a * dt_s;
+            // A fly-through point is left at its radius, so be at v_end there.
+            let d_brake = if v_end > 0.0 {
+                (dist - t.pass_radius_m.unwrap_or(0.0)).max(0.0)
             } else {
-                0.5 * (-adt + (adt * adt + 8.0 * lim.accel_m_s2 * dist).sqrt())
+                dist
             };
-            let mut v = dir * brake.min(dist / dt_s).min(1e3);
+            let brake = 0.5 * (-adt + (adt * adt + 8.0 * a * d_brake + 4.0 * v_end * v_end).sqrt());
+            let cap = if v_end > 0.0 {
+                brake
+            } else {
+                brake.min(dist / dt_s)
+            };
+            let mut v = dir * cap.min(1e3);
             let vxy = (v.x * v.x + v.y * v.y).sqrt();
             if vxy > lim.speed_xy_m_s {
                 v *= lim.speed_xy_m_s / vxy;
@@ -138,14 +165,14 @@ impl Planner {
             }
             v_des = v;
         }
-        let mut a = (v_des - self.vel_enu_m_s) / dt_s;
-        let an = a.norm();
+        let mut acc = (v_des - self.vel_enu_m_s) / dt_s;
+        let an = acc.norm();
         if an > lim.accel_m_s2 {
-            a *= lim.accel_m_s2 / an;
+            acc *= lim.accel_m_s2 / an;
         }
-        self.vel_enu_m_s += a * dt_s;
+        self.vel_enu_m_s += acc * dt_s;
         self.pos_enu_m += self.vel_enu_m_s * dt_s;
-        if !fly_through
+        if v_end == 0.0
             && (t.pos_enu_m - self.pos_enu_m).norm() < 1e-4
             && self.vel_enu_m_s.norm() < 1e-3
         {
@@ -234,6 +261,27 @@ mod tests {
             "slowed to {min_speed_after_start}"
         );
         assert!((p.pos_enu_m - Vector3::new(10.0, 10.0, 0.0)).norm() < 1e-2);
+    }
+
+    #[test]
+    fn a_right_angle_fly_through_stays_near_the_corner() {
+        let mut p = Planner::at_rest(Vector3::zeros(), 0.0);
+        let ts = [
+            target(20.0, 0.0, 0.0, Some(1.5)),
+            target(20.0, 20.0, 0.0, None),
+        ];
+        let mut i = 0;
+        let mut max_x = 0.0f64;
+        for _ in 0..2000 {
+            i += p.advance(&ts[i..], 0.1);
+            max_x = max_x.max(p.pos_enu_m.x);
+        }
+        assert_eq!(i, 1);
+        assert!(
+            max_x < 20.0 + 1.5,
+            "overshoot past the corner beyond the radius: x {max_x}"
+        );
+        assert!((p.pos_enu_m - Vector3::new(20.0, 20.0, 0.0)).norm() < 1e-2);
     }
 
     #[test]
