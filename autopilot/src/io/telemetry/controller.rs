@@ -4,7 +4,7 @@
 //! |---|---|
 //! | `MPC_MASS` | estimated extra mass, kg (NaN until the observer has data) |
 //! | `MPC_DZ` | the same as a vertical disturbance force, N (negative: pulls down) |
-//! | `MPC_SOLVEUS` | duration of the last cascade step, µs (measured around the call) |
+//! | `MPC_SOLVUS` | duration of the last cascade step, µs (measured around the call) |
 //! | `MPC_CTRL` | active controller: 0 linear cascade, 1 nonlinear MPC |
 //! | `MPC_SOFT` | softened constraints in the last step |
 //! | `MPC_FALLBK` | control steps that used the fallback since start |
@@ -23,7 +23,7 @@ pub fn values(s: &Snapshot) -> [(&'static str, f32); 6] {
     [
         ("MPC_MASS", mass),
         ("MPC_DZ", -mass * 9.81),
-        ("MPC_SOLVEUS", c.solve_us as f32),
+        ("MPC_SOLVUS", c.solve_us as f32),
         ("MPC_CTRL", c.active as f32),
         ("MPC_SOFT", c.softened as f32),
         ("MPC_FALLBK", c.fallbacks as f32),
@@ -47,4 +47,38 @@ pub fn encode_all(s: &Snapshot) -> Vec<MavMessage> {
 /// The first (the shell sends the rest with it; the rate table holds one entry for the group).
 pub fn encode_first(s: &Snapshot) -> Option<MavMessage> {
     encode_all(s).into_iter().next()
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn names_fit_named_value_float() {
+        // NAMED_VALUE_FLOAT.name holds 10 characters; a longer name would arrive truncated.
+        let s = super::super::Snapshot {
+            time_usec: 0,
+            armed: false,
+            mode: crate::core::commander::NavMode::Hold,
+            critical: false,
+            x: None,
+            origin: crate::core::geo::LocalOrigin(crate::core::geo::GeoPoint {
+                lat_deg: 0.0,
+                lon_deg: 0.0,
+                alt_amsl_m: 0.0,
+            }),
+            home: None,
+            landed: crate::core::commander::LandedState::OnGround,
+            mission_seq: 0,
+            mission_total: 0,
+            mission_state: crate::core::vehicle::MissionState::NoMission,
+            mission_id: 0,
+            armable: false,
+            battery: super::super::Battery::new(1000.0),
+            control: Default::default(),
+            rotor_sum: 0.0,
+            ground_truth: None,
+        };
+        for (n, _) in super::values(&s) {
+            assert!(n.len() <= 10, "{n}");
+        }
+    }
 }
