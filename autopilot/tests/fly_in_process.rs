@@ -339,3 +339,65 @@ fn weight_change_in_flight_rebuilds_off_the_loop_and_keeps_flying() {
         .chain(notes.iter())
         .any(|n| matches!(n, Note::Text { text, .. } if text.contains("rebuilt"))));
 }
+
+#[test]
+fn tiny_acceptance_radius_fly_through_corners_complete() {
+    // The letters mission's style: fly-through corners with a 1 cm radius at a slow speed. A
+    // vehicle that misses a corner by a few cm must still be counted past it (closest approach).
+    let mut v = Vehicle::new(ParamTable::new(), ORIGIN);
+    let mut sim = Sim {
+        p: Params::nominal(),
+        x: State12::zeros(),
+        t_s: 0.0,
+    };
+    let mut notes = vec![];
+    run_until(&mut v, &mut sim, 0.2, &mut notes, |_, _| false);
+    let corners = [
+        (0.0, 1.0),
+        (0.5, 0.5),
+        (1.0, 1.0),
+        (1.0, 0.0),
+        (1.5, 0.0),
+        (1.5, 1.0),
+    ];
+    let mut items = vec![RawItem {
+        seq: 0,
+        frame: frame::MISSION,
+        command: cmd::CHANGE_SPEED,
+        current: 1,
+        autocontinue: 1,
+        params: [1.0, 0.3, -1.0, 0.0],
+        x: 0,
+        y: 0,
+        z: f32::NAN,
+    }];
+    for (i, (e, n)) in corners.iter().enumerate() {
+        items.push(wp(i as u16 + 1, *e, *n, 2.0 + 0.1 * i as f32, 0.0, 0.01));
+    }
+    let n = items.len() as u16;
+    items.push(RawItem {
+        seq: n,
+        frame: frame::GLOBAL_RELATIVE_ALT_INT,
+        command: cmd::LAND,
+        params: [f32::NAN; 4],
+        x: 0,
+        y: 0,
+        z: 0.0,
+        current: 0,
+        autocontinue: 1,
+    });
+    v.store_mission(items).unwrap();
+    v.request(Request::Arm).unwrap();
+    v.request(Request::SetMode(NavMode::Mission)).unwrap();
+    assert!(
+        run_until(&mut v, &mut sim, 300.0, &mut notes, |v, _| !v.armed()),
+        "stuck at item {} ({:?})",
+        v.mission_current(),
+        v.state()
+    );
+    let reached = notes
+        .iter()
+        .filter(|n| matches!(n, Note::ItemReached(_)))
+        .count();
+    assert_eq!(reached, corners.len() + 2);
+}

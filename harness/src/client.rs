@@ -451,22 +451,36 @@ impl Client {
         }
     }
 
-    /// HOME_POSITION (requesting it if not yet seen).
+    /// HOME_POSITION (requesting it if not yet seen). The vehicle refuses the request
+    /// (TEMPORARILY_REJECTED) until it has a position, so ask again, as MAVSDK does, for up to 15 s.
     pub async fn home(&self) -> Result<HOME_POSITION_DATA, ClientError> {
-        if let Some(MavMessage::HOME_POSITION(h)) = self.latest(242) {
-            return Ok(h);
+        for _ in 0..30 {
+            if let Some(MavMessage::HOME_POSITION(h)) = self.latest(242) {
+                return Ok(h);
+            }
+            let mut rx = self.subscribe();
+            let _ = self
+                .command_long(
+                    MavCmd::MAV_CMD_REQUEST_MESSAGE,
+                    [242.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+                )
+                .await?;
+            let got =
+                Self::wait_on(
+                    &mut rx,
+                    Duration::from_millis(500),
+                    "HOME_POSITION",
+                    |r| match &r.msg {
+                        MavMessage::HOME_POSITION(h) => Some(h.clone()),
+                        _ => None,
+                    },
+                )
+                .await;
+            if let Ok(h) = got {
+                return Ok(h);
+            }
         }
-        let _ = self
-            .command_long(
-                MavCmd::MAV_CMD_REQUEST_MESSAGE,
-                [242.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-            )
-            .await?;
-        self.wait_for(Duration::from_secs(2), "HOME_POSITION", |r| match &r.msg {
-            MavMessage::HOME_POSITION(h) => Some(h.clone()),
-            _ => None,
-        })
-        .await
+        Err(ClientError::Timeout("HOME_POSITION".into()))
     }
 
     /// COMMAND_LONG, resent every 0.5 s up to 4 sends (as MAVSDK); the ACK result.

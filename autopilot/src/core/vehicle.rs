@@ -940,7 +940,11 @@ impl Vehicle {
         } else {
             quad_model::trim_input(&quad_model::Params::nominal())
         };
-        self.stats.extra_mass_kg = out.extra_mass_kg;
+        // On the ground the observer sees the ground's reaction as a "disturbance": keep the
+        // last airborne estimate for telemetry.
+        if self.low_since.is_none() && self.state != State::Landed {
+            self.stats.extra_mass_kg = out.extra_mass_kg;
+        }
         self.stats.softened = out.softened;
         self.stats.active = 0;
     }

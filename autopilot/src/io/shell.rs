@@ -78,6 +78,7 @@ struct Shell {
     ground_truth: Option<HIL_STATE_QUATERNION_DATA>,
     next_heartbeat_s: f64,
     gcs_lost_reported: bool,
+    last_hb_state: Option<(bool, u32)>,
 }
 
 fn now_s(t0: Instant) -> f64 {
@@ -154,6 +155,7 @@ pub async fn run(cfg: Config, shutdown: impl Future<Output = ()>) -> Result<(), 
         ground_truth: None,
         next_heartbeat_s: 0.0,
         gcs_lost_reported: false,
+        last_hb_state: None,
     };
     let mut tick = tokio::time::interval(Duration::from_millis(10));
     tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
@@ -255,6 +257,16 @@ impl Shell {
     }
 
     fn flush_notes(&mut self) {
+        // Arming, disarming and mode changes go out at once in a HEARTBEAT (besides the 1 Hz
+        // ones), so clients running faster than real time never read a stale armed flag.
+        let hb_state = (self.v.armed(), self.v.mode().custom_mode());
+        if self.last_hb_state != Some(hb_state) {
+            self.last_hb_state = Some(hb_state);
+            let snap = self.snapshot();
+            if let Some(hb) = heartbeat::encode(&snap) {
+                self.broadcast(&hb);
+            }
+        }
         for n in self.v.take_notes() {
             match n {
                 Note::Text { severity, text } => self.text(severity, &text),

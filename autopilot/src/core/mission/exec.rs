@@ -322,7 +322,8 @@ impl MissionExec {
                         None
                     };
                     let reached = if fly_through && ahead.is_some() {
-                        dist <= radius || (self.ref_passed && dist > self.min_dist_m + 0.5)
+                        dist <= radius
+                            || (self.ref_passed && dist > self.min_dist_m + radius.min(0.5))
                     } else {
                         dist <= radius && inp.vel_enu_m_s.norm() < 1.0
                     };
