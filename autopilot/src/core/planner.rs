@@ -264,12 +264,35 @@ mod tests {
             }
         }
         assert_eq!(i, 1);
+        // A right angle with a 1 m tolerance at 0.3 m/s^2 turns at sqrt(0.3 / sin 45°) cos 45° = 0.46 m/s.
         assert!(
-            min_speed_after_start > 0.5,
+            min_speed_after_start > 0.45,
             "slowed to {min_speed_after_start}"
         );
         assert!((p.pos_enu_m - Vector3::new(10.0, 10.0, 0.0)).norm() < 1e-2);
     }
+
+    #[test]
+    fn a_right_angle_fly_through_stays_near_the_corner() {
+        let mut p = Planner::at_rest(Vector3::zeros(), 0.0);
+        let ts = [
+            target(20.0, 0.0, 0.0, Some(1.5)),
+            target(20.0, 20.0, 0.0, None),
+        ];
+        let mut i = 0;
+        let mut max_x = 0.0f64;
+        for _ in 0..2000 {
+            i += p.advance(&ts[i..], 0.1);
+            max_x = max_x.max(p.pos_enu_m.x);
+        }
+        assert_eq!(i, 1);
+        assert!(
+            max_x < 20.0 + 1.5,
+            "overshoot past the corner beyond the radius: x {max_x}"
+        );
+        assert!((p.pos_enu_m - Vector3::new(20.0, 20.0, 0.0)).norm() < 1e-2);
+    }
+
 
     #[test]
     fn preview_matches_what_advance_does() {

@@ -16,39 +16,18 @@ use mavlink::dialects::common::*;
 /// Stream name.
 pub const NAME: &str = "NAMED_VALUE_FLOAT";
 
-/// The names, in order. NAMED_VALUE_FLOAT names are at most 10 characters on the wire.
-pub const NAMES: [&str; 6] = [
-    "MPC_MASS",
-    "MPC_DZ",
-    "MPC_SOLVUS",
-    "MPC_CTRL",
-    "MPC_SOFT",
-    "MPC_FALLBK",
-];
-
-/// The values, in the order of [`NAMES`].
+/// The values, in order.
 pub fn values(s: &Snapshot) -> [(&'static str, f32); 6] {
     let c = &s.control;
     let mass = c.extra_mass_kg.map(|m| m as f32).unwrap_or(f32::NAN);
-    let v = [
-        mass,
-        -mass * 9.81,
-        c.solve_us as f32,
-        c.active as f32,
-        c.softened as f32,
-        c.fallbacks as f32,
-    ];
-    std::array::from_fn(|i| (NAMES[i], v[i]))
-}
-
-#[cfg(test)]
-mod tests {
-    #[test]
-    fn names_fit_the_10_character_field() {
-        for name in super::NAMES {
-            assert!(name.len() <= 10, "{name} would be cut on the wire");
-        }
-    }
+    [
+        ("MPC_MASS", mass),
+        ("MPC_DZ", -mass * 9.81),
+        ("MPC_SOLVUS", c.solve_us as f32),
+        ("MPC_CTRL", c.active as f32),
+        ("MPC_SOFT", c.softened as f32),
+        ("MPC_FALLBK", c.fallbacks as f32),
+    ]
 }
 
 /// All of them.
@@ -68,4 +47,38 @@ pub fn encode_all(s: &Snapshot) -> Vec<MavMessage> {
 /// The first (the shell sends the rest with it; the rate table holds one entry for the group).
 pub fn encode_first(s: &Snapshot) -> Option<MavMessage> {
     encode_all(s).into_iter().next()
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn names_fit_named_value_float() {
+        // NAMED_VALUE_FLOAT.name holds 10 characters; a longer name would arrive truncated.
+        let s = super::super::Snapshot {
+            time_usec: 0,
+            armed: false,
+            mode: crate::core::commander::NavMode::Hold,
+            critical: false,
+            x: None,
+            origin: crate::core::geo::LocalOrigin(crate::core::geo::GeoPoint {
+                lat_deg: 0.0,
+                lon_deg: 0.0,
+                alt_amsl_m: 0.0,
+            }),
+            home: None,
+            landed: crate::core::commander::LandedState::OnGround,
+            mission_seq: 0,
+            mission_total: 0,
+            mission_state: crate::core::vehicle::MissionState::NoMission,
+            mission_id: 0,
+            armable: false,
+            battery: super::super::Battery::new(1000.0),
+            control: Default::default(),
+            rotor_sum: 0.0,
+            ground_truth: None,
+        };
+        for (n, _) in super::values(&s) {
+            assert!(n.len() <= 10, "{n}");
+        }
+    }
 }
