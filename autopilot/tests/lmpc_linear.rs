@@ -59,10 +59,21 @@ fn closed_loop(mpc: &mut SubsystemMpc, x0: &[f64], r: f64, steps: usize) -> Run 
     run
 }
 
-/// First time (s) after which |y - r| stays within `tol`.
+/// Time (s) after which the output stays within `tol` (samples at t = Ts, 2 Ts, ...; the start
+/// at t = 0 is out by construction).
 fn settling_time(y: &[f64], r: f64, tol: f64, ts: f64) -> f64 {
-    let last_out = y.iter().rposition(|v| (v - r).abs() > tol);
-    last_out.map_or(0.0, |i| (i + 1) as f64 * ts)
+    let mut with_start = vec![f64::INFINITY];
+    with_start.extend_from_slice(y);
+    autopilot::control::flight::settling_time(&with_start, r, tol, ts)
+}
+
+/// The aims (the course asks for 8 s): x, y 6.0 s, z 2.0 s, yaw 2.8 s.
+fn aim(axis: Axis) -> f64 {
+    match axis {
+        Axis::X | Axis::Y => 6.0,
+        Axis::Z => 2.0,
+        Axis::Yaw => 2.8,
+    }
 }
 
 fn start(axis: Axis, out: f64) -> Vec<f64> {
@@ -95,7 +106,7 @@ fn assert_limits(axis: Axis, run: &Run) {
 }
 
 #[test]
-fn regulation_from_2_m_and_45_degrees_settles_within_the_course_8_s() {
+fn regulation_from_2_m_and_45_degrees_settles_within_the_aims() {
     for axis in Axis::ALL {
         let mut mpc = SubsystemMpc::new(&setup(axis)).unwrap();
         let x0 = start(
@@ -110,7 +121,7 @@ fn regulation_from_2_m_and_45_degrees_settles_within_the_course_8_s() {
         assert_limits(axis, &run);
         let t = settling_time(&run.y, 0.0, tol(axis), 0.1);
         println!("regulation {axis:?}: settles in {t:.1} s");
-        assert!(t < 8.0, "{axis:?} settles in {t} s");
+        assert!(t <= aim(axis) + 1e-9, "{axis:?} settles in {t} s");
     }
 }
 
@@ -127,7 +138,7 @@ fn tracking_from_the_origin_to_minus_2_m_and_45_degrees() {
         assert_limits(axis, &run);
         let t = settling_time(&run.y, r, tol(axis), 0.1);
         println!("tracking {axis:?}: settles in {t:.1} s");
-        assert!(t < 8.0, "{axis:?} settles in {t} s");
+        assert!(t <= aim(axis) + 1e-9, "{axis:?} settles in {t} s");
     }
 }
 

@@ -165,3 +165,33 @@ pub fn path_metrics(
         max_tilt_rad: log.max_tilt_rad,
     }
 }
+
+/// One subsystem MPC closing the loop on its own discrete linear model from `x0` towards the
+/// constant output reference `r`: the outputs and the inputs of each step.
+pub fn linear_response(
+    mpc: &mut super::subsystem::SubsystemMpc,
+    x0: &[f64],
+    r: f64,
+    steps: usize,
+) -> (Vec<f64>, Vec<f64>) {
+    let axis = mpc.setup().axis;
+    let (a, b) =
+        quad_model::Subsystem::at_hover(&Params::nominal(), axis).discrete(mpc.setup().ts_s);
+    let mut x = nalgebra::DVector::from_column_slice(x0);
+    let refs = vec![r; mpc.setup().horizon + 1];
+    let (mut y, mut w) = (vec![x[axis.output_index()]], Vec::new());
+    for _ in 0..steps {
+        let out = mpc.step(x.as_slice(), &refs, 0.0);
+        x = &a * &x + &b * out.w;
+        y.push(x[axis.output_index()]);
+        w.push(out.w);
+    }
+    (y, w)
+}
+
+/// Time (s) after which `y` (sampled every `ts_s` from t = 0) stays within `tol` of `r`.
+pub fn settling_time(y: &[f64], r: f64, tol: f64, ts_s: f64) -> f64 {
+    y.iter()
+        .rposition(|v| (v - r).abs() > tol)
+        .map_or(0.0, |i| (i + 1) as f64 * ts_s)
+}

@@ -99,10 +99,10 @@ impl Default for CascadeConfig {
             // [rate, tilt, velocity, position] for x and y, [velocity, position] for z,
             // [rate, yaw] for yaw: see docs/control.md for the study behind them
             q_diag: [
-                vec![1.0, 1.0, 300.0, 1000.0],
-                vec![1.0, 1.0, 300.0, 1000.0],
+                vec![1.0, 1.0, 500.0, 1000.0],
+                vec![1.0, 1.0, 500.0, 1000.0],
                 vec![30.0, 1000.0],
-                vec![1.0, 100.0],
+                vec![200.0, 1000.0],
             ],
             r: [1.0, 1.0, 0.3, 1.0],
             observer_poles: [0.5, 0.6, 0.7],

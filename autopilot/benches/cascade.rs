@@ -1,0 +1,160 @@
+//! Criterion benches of the linear MPC: one cascade step (four subsystems, N = 50) along the
+//! letters flight, and each subsystem QP alone (shortcut off). After criterion's own report a
+//! per-call pass prints median / p99 / max for `docs/performance.md`.
+//!
+//! Run: `cargo bench -p autopilot --bench cascade`
+
+use autopilot::control::flight::{fly, Plant};
+use autopilot::control::subsystem::{SubsystemMpc, SubsystemSetup};
+use autopilot::control::trajectory::PolylineTrajectory;
+use autopilot::control::{Cascade, CascadeConfig, RefPoint};
+use criterion::{criterion_group, criterion_main, Criterion};
+use nalgebra::Vector3;
+use quad_model::{Axis, State12};
+use std::hint::black_box;
+use std::time::Instant;
+
+/// The states and reference windows of a letters flight, one per control step.
+struct Recording {
+    states: Vec<State12>,
+    windows: Vec<Vec<RefPoint>>,
+}
+
+fn record() -> Recording {
+    let config = CascadeConfig {
+        solver_time_fraction: 100.0,
+        ..CascadeConfig::default()
+    };
+    let (ts, n) = (config.ts_s, config.horizon);
+    let path = PolylineTrajectory::letters(40.0);
+    let reference = move |t: f64| {
+        let (x, y) = path.position(t);
+        RefPoint {
+            pos_enu_m: Vector3::new(x, y, (t / 40.0).min(1.0)),
+            yaw_rad: 0.0,
+        }
+    };
+    let mut cascade = Cascade::new(&config).unwrap();
+    let log = fly(
+        &mut cascade,
+        &Plant::default(),
+        State12::zeros(),
+        40.0,
+        true,
+        &reference,
+    );
+    let windows = log
+        .t_s
+        .iter()
+        .map(|&t| (0..=n).map(|k| reference(t + k as f64 * ts)).collect())
+        .collect();
+    Recording {
+        states: log.x,
+        windows,
+    }
+}
+
+fn subsystem(axis: Axis) -> SubsystemMpc {
+    let c = CascadeConfig::default();
+    let i = axis.index();
+    let mut m = SubsystemMpc::new(&SubsystemSetup {
+        axis,
+        ts_s: c.ts_s,
+        horizon: c.horizon,
+        q_diag: c.q_diag[i].clone(),
+        r: c.r[i],
+        terminal_input_margin: c.terminal_input_margin[i],
+        time_limit_s: c.solver_time_fraction * c.ts_s,
+    })
+    .unwrap();
+    m.shortcut_enabled = false;
+    m
+}
+
+/// Per-axis inputs of the subsystem QP at every recorded step.
+fn axis_inputs(rec: &Recording, axis: Axis) -> Vec<(Vec<f64>, Vec<f64>)> {
+    rec.states
+        .iter()
+        .zip(&rec.windows)
+        .map(|(x, w)| {
+            let x0 = axis.states().iter().map(|&s| x[s]).collect();
+            let r = w
+                .iter()
+                .map(|p| match axis {
+                    Axis::X => p.pos_enu_m[0],
+                    Axis::Y => p.pos_enu_m[1],
+                    Axis::Z => p.pos_enu_m[2],
+                    Axis::Yaw => p.yaw_rad,
+                })
+                .collect();
+            (x0, r)
+        })
+        .collect()
+}
+
+fn percentiles(name: &str, mut ns: Vec<f64>) {
+    ns.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    let at = |q: f64| ns[((ns.len() - 1) as f64 * q).round() as usize];
+    println!(
+        "| {name} | {} | {:.1} | {:.1} | {:.1} |",
+        ns.len(),
+        at(0.5) / 1e3,
+        at(0.99) / 1e3,
+        ns[ns.len() - 1] / 1e3
+    );
+}
+
+fn benches(c: &mut Criterion) {
+    let rec = record();
+    let mut cascade = Cascade::new(&CascadeConfig::default()).unwrap();
+    let mut k = 0;
+    c.bench_function("cascade_step_letters", |b| {
+        b.iter(|| {
+            let i = k % rec.states.len();
+            k += 1;
+            black_box(cascade.step(i as f64 * 0.1, &rec.states[i], &rec.windows[i]))
+        })
+    });
+    for axis in Axis::ALL {
+        let mut mpc = subsystem(axis);
+        let inputs = axis_inputs(&rec, axis);
+        let mut k = 0;
+        c.bench_function(&format!("qp_{axis:?}").to_lowercase(), |b| {
+            b.iter(|| {
+                let (x0, r) = &inputs[k % inputs.len()];
+                k += 1;
+                black_box(mpc.step(x0, r, 0.0))
+            })
+        });
+    }
+
+    // per-call distribution over five passes of the flight
+    println!("\n| what | calls | median µs | p99 µs | max µs |\n|---|---|---|---|---|");
+    let mut cascade = Cascade::new(&CascadeConfig::default()).unwrap();
+    let mut ns = Vec::new();
+    for _ in 0..5 {
+        cascade.reset(&rec.states[0]);
+        for (i, (x, w)) in rec.states.iter().zip(&rec.windows).enumerate() {
+            let t0 = Instant::now();
+            black_box(cascade.step(i as f64 * 0.1, x, w));
+            ns.push(t0.elapsed().as_nanos() as f64);
+        }
+    }
+    percentiles("cascade step (4 axes, shortcut on)", ns);
+    for axis in Axis::ALL {
+        let mut mpc = subsystem(axis);
+        let inputs = axis_inputs(&rec, axis);
+        let mut ns = Vec::new();
+        for _ in 0..5 {
+            for (x0, r) in &inputs {
+                let t0 = Instant::now();
+                black_box(mpc.step(x0, r, 0.0));
+                ns.push(t0.elapsed().as_nanos() as f64);
+            }
+        }
+        percentiles(&format!("{axis:?} QP alone (shortcut off)"), ns);
+    }
+}
+
+criterion_group!(cascade_benches, benches);
+criterion_main!(cascade_benches);
