@@ -71,16 +71,18 @@ fn nmpc_flies_the_letters_better_than_the_linear_cascade() {
 
 #[test]
 fn nmpc_takes_the_2m_45deg_step_better_than_the_linear_cascade() {
-    let periods = 120;
+    let periods = 200;
     let lin_log = fly_linear(&mut Plant::nominal(), periods, step_reference);
     let lin = step_errors(&lin_log);
     let (log, sw) = fly_nonlinear(&mut Plant::nominal(), 50, periods, step_reference);
     let nl = step_errors(&log);
     eprintln!("step: nmpc {nl:?} linear {lin:?} stats {:?}", sw.stats());
     let last = log.last().unwrap();
-    eprintln!("final {:?}", last.x);
     assert!(nl.cross_track_rms_m < lin.cross_track_rms_m);
     assert!(nl.altitude_rms_m < lin.altitude_rms_m);
     assert!(nl.u_range.0 >= 0.0 && nl.u_range.1 <= 1.5);
-    assert!((last.x[ix::YAW] - std::f64::consts::FRAC_PI_4).abs() < 0.02);
+    // Settled on the target after 20 s.
+    assert!((last.x[ix::YAW] - std::f64::consts::FRAC_PI_4).abs() < 0.005);
+    let target = step_reference(0.0).pos_enu_m;
+    assert!((last.x.fixed_rows::<3>(ix::X) - target).norm() < 0.005);
 }

@@ -77,13 +77,13 @@ impl Default for NmpcConfig {
         let mut q = [0.0; 12];
         q[quad_model::ix::WX] = 1.0;
         q[quad_model::ix::WY] = 1.0;
-        q[quad_model::ix::WZ] = 1.0;
+        q[quad_model::ix::WZ] = 20.0;
         q[quad_model::ix::ROLL] = 5.0;
         q[quad_model::ix::PITCH] = 5.0;
-        q[quad_model::ix::YAW] = 20.0;
+        q[quad_model::ix::YAW] = 5.0;
         q[quad_model::ix::VX] = 20.0;
         q[quad_model::ix::VY] = 20.0;
-        q[quad_model::ix::VZ] = 20.0;
+        q[quad_model::ix::VZ] = 100.0;
         q[quad_model::ix::X] = 40.0;
         q[quad_model::ix::Y] = 40.0;
         q[quad_model::ix::Z] = 200.0;

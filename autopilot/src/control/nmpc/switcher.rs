@@ -210,6 +210,10 @@ impl Switcher {
         let mut cascade_out = None;
         let (raw, source) = match self.kind {
             ControllerKind::Linear => {
+                if self.last_source.is_some_and(|s| s != Source::Linear) {
+                    // Its observer has not seen the commands applied meanwhile: re-seed it.
+                    self.cascade.reset(x_est);
+                }
                 let out = self.cascade.step(now_s, x_est, reference);
                 let u = out.u;
                 cascade_out = Some(out);
@@ -260,6 +264,9 @@ impl Switcher {
                     (u, Source::Nonlinear)
                 } else {
                     self.stats.last_failure = Some(out_status);
+                    if self.last_source != Some(Source::Fallback) {
+                        self.cascade.reset(x_est);
+                    }
                     let out = self.cascade.step(now_s, x_est, reference);
                     let u = out.u;
                     cascade_out = Some(out);
