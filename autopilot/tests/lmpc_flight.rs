@@ -111,7 +111,7 @@ fn offset_free_with_the_rotor_bias_and_with_a_payload() {
         0.1,
         &Plant {
             params: p.with_payload(1.14),
-            rotor_bias: 0.0,
+            ..Plant::default()
         },
     );
     assert_offset_free(&log, 1.14, "payload 1.14 kg");
@@ -140,4 +140,50 @@ fn without_the_observer_the_bias_leaves_an_offset() {
     let z_end = log.x.last().unwrap()[quad_model::ix::Z];
     assert!(z_end < 0.99, "steady offset expected, z = {z_end}");
     assert!(log.extra_mass_kg.iter().all(Option::is_none));
+}
+
+/// Hover at (1, 1, 1) with a rotor imbalance that pitches the vehicle (a matched moment in w_x
+/// units): the x position error with and without the x/y observers.
+fn hover_with_imbalance(offset_free_xy: bool) -> (f64, Vec<f64>) {
+    let config = CascadeConfig {
+        offset_free_xy,
+        solver_time_fraction: 100.0,
+        ..CascadeConfig::default()
+    };
+    let mut cascade = Cascade::new(&config).unwrap();
+    let target = Vector3::new(1.0, 1.0, 1.0);
+    let hold = move |_t: f64| RefPoint {
+        pos_enu_m: target,
+        yaw_rad: 0.0,
+    };
+    let mut x0 = State12::zeros();
+    x0.fixed_rows_mut::<3>(quad_model::ix::X).copy_from(&target);
+    let plant = Plant {
+        // u = u_s + T_xᵀ w with T_x = [-1, 0, 1, 0]: this is w_x = +0.05 on top of the command
+        rotor_offsets: quad_model::Input4::new(-0.05, 0.0, 0.05, 0.0),
+        ..Plant::default()
+    };
+    let log = fly(&mut cascade, &plant, x0, 20.0, true, &hold);
+    let err = (log.x.last().unwrap()[quad_model::ix::X] - 1.0).abs();
+    let d: Vec<f64> = log.w.iter().map(|w| w[0]).collect();
+    (err, d)
+}
+
+#[test]
+fn the_xy_observers_remove_a_constant_moment_offset() {
+    let (err_off, _) = hover_with_imbalance(false);
+    let (err_on, w) = hover_with_imbalance(true);
+    println!("x error without the observer {err_off:.4} m, with {err_on:.4} m");
+    // the stiff default gains keep the offset small, but it is there
+    assert!(
+        err_off > 0.002,
+        "the imbalance leaves an offset without the observer: {err_off}"
+    );
+    assert!(err_on < 1e-4, "offset-free x: error {err_on}");
+    // the command settles at -0.05 in w_x: the estimate cancels the imbalance
+    assert!(
+        (w.last().unwrap() + 0.05).abs() < 1e-3,
+        "w_x = {}",
+        w.last().unwrap()
+    );
 }

@@ -15,6 +15,8 @@ pub struct Plant {
     pub params: Params,
     /// Added to all four rotor commands before the model's clip (the course's `BIAS`).
     pub rotor_bias: f64,
+    /// Per-rotor offsets added as well (an imbalance: a constant moment on x, y or yaw).
+    pub rotor_offsets: Input4,
 }
 
 impl Default for Plant {
@@ -22,6 +24,7 @@ impl Default for Plant {
         Self {
             params: Params::nominal(),
             rotor_bias: 0.0,
+            rotor_offsets: Input4::zeros(),
         }
     }
 }
@@ -91,7 +94,7 @@ pub fn fly(
         log.extra_mass_kg.push(out.extra_mass_kg);
         log.softened += u64::from(out.softened);
         log.fallbacks += u64::from(out.fallback);
-        let u = out.u.add_scalar(plant.rotor_bias);
+        let u = out.u.add_scalar(plant.rotor_bias) + plant.rotor_offsets;
         for j in 0..sub {
             x = rk4_step(&plant.params, &x, &u, &Vector3::zeros(), dt);
             log.fine.push((t + (j + 1) as f64 * dt, x.pos_enu_m()));
