@@ -372,7 +372,7 @@ fn offset_free(dir: &Path) -> Vec<(String, f64, f64, f64)> {
             false,
             Plant {
                 params: p.with_payload(1.14),
-                rotor_bias: 0.0,
+                ..Plant::default()
             },
         ),
         (
