@@ -293,7 +293,6 @@ mod tests {
         assert!((p.pos_enu_m - Vector3::new(20.0, 20.0, 0.0)).norm() < 1e-2);
     }
 
-
     #[test]
     fn preview_matches_what_advance_does() {
         let p0 = Planner::at_rest(Vector3::zeros(), 0.0);
