@@ -14,35 +14,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 root=$(pwd)
 
-py=${PYTHON:-}
-if [ -z "$py" ]; then
-    for c in python3.11 python3 python; do
-        if command -v "$c" >/dev/null 2>&1; then py=$c; break; fi
-    done
-fi
-"$py" -c 'import sys; assert sys.version_info >= (3, 11), sys.version' \
-    || { echo "python-tests: need Python >= 3.11 (set PYTHON=...)" >&2; exit 1; }
-
-# venv DIR REQUIREMENTS: (re)create DIR when missing or when the pins changed. Same stamp as
-# scripts/setup-python.sh, so a venv either script made is reused by the other.
-venv() {
-    local dir=$1 req=$2 stamp want
-    stamp=$dir/.requirements.sha
-    want=$(sha256sum "$req" | cut -d' ' -f1)
-    if [ -x "$dir/bin/python" ] && [ "$(cat "$stamp" 2>/dev/null)" = "$want" ]; then
-        return
-    fi
-    echo "python-tests: setting up $dir from $req"
-    rm -rf "$dir"
-    "$py" -m venv "$dir"
-    "$dir/bin/python" -m pip install --quiet --disable-pip-version-check --no-deps -r "$req"
-    echo "$want" >"$stamp"
-}
-venv .venv gcs-scripts/requirements.txt
-venv .venv-grpc gcs-scripts/requirements-grpc.txt
-if ! .venv/bin/python -c 'import importlib.metadata as m, sys; sys.exit(m.version("MAVProxy") != "1.8.75")' 2>/dev/null; then
-    .venv/bin/python -m pip install --quiet --disable-pip-version-check --no-deps -r gcs-scripts/requirements-mavproxy.txt
-fi
+./scripts/setup-python.sh
 
 # The dev profile is optimised (and is what `cargo test --workspace` already built).
 if [ "${MPC_SITL_NO_BUILD:-0}" != 1 ]; then

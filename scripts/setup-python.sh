@@ -1,18 +1,37 @@
 #!/usr/bin/env bash
-# Creates .venv (and .venv-grpc for the classic gRPC MAVSDK API) from the pinned requirements.
-# Idempotent: a venv whose requirements file did not change is left as it is.
+# Creates the Python virtualenvs the ground-station scripts and their tests use, from exact pins:
+#   .venv       mavsdk 4 (native), mavsdk-grpc, pymavlink, MAVProxy (console), matplotlib, pytest
+#   .venv-grpc  the classic gRPC API under its old import name (mavsdk==3.x), for unmodified old
+#               scripts: mavsdk 4 took over the `mavsdk` import name, so it cannot share a venv.
+# Installed with `pip install --no-deps`: every dependency is pinned in the requirements files.
+# Idempotent: a venv whose requirements did not change is reused.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-PY=${PYTHON:-python3}
-make_venv() { # dir requirements
-  local dir=$1 req=$2 stamp=$1/.requirements.sha
-  [ -f "$req" ] || return 0
-  local sum; sum=$(sha256sum "$req" | cut -d' ' -f1)
-  if [ -f "$stamp" ] && [ "$(cat "$stamp")" = "$sum" ]; then return 0; fi
-  echo "setting up $dir from $req"
-  "$PY" -m venv "$dir"
-  "$dir/bin/pip" install --quiet --disable-pip-version-check -r "$req"
-  echo "$sum" > "$stamp"
+
+py=${PYTHON:-}
+if [ -z "$py" ]; then
+    for c in python3.11 python3 python; do
+        if command -v "$c" >/dev/null 2>&1; then py=$c; break; fi
+    done
+fi
+"$py" -c 'import sys; assert sys.version_info >= (3, 11), sys.version' \
+    || { echo "setup-python: need Python >= 3.11 (set PYTHON=...)" >&2; exit 1; }
+
+# venv DIR REQUIREMENTS...: (re)create DIR when missing or when the pins changed.
+venv() {
+    local dir=$1; shift
+    local stamp=$dir/.requirements.sha want
+    want=$(cat "$@" | sha256sum | cut -d' ' -f1)
+    if [ -x "$dir/bin/python" ] && [ "$(cat "$stamp" 2>/dev/null)" = "$want" ]; then
+        return
+    fi
+    echo "setup-python: setting up $dir from $*"
+    rm -rf "$dir"
+    "$py" -m venv "$dir"
+    for req in "$@"; do
+        "$dir/bin/python" -m pip install --quiet --disable-pip-version-check --no-deps -r "$req"
+    done
+    echo "$want" >"$stamp"
 }
-make_venv .venv gcs-scripts/requirements.txt
-make_venv .venv-grpc gcs-scripts/requirements-grpc.txt
+venv .venv gcs-scripts/requirements.txt gcs-scripts/requirements-mavproxy.txt
+venv .venv-grpc gcs-scripts/requirements-grpc.txt

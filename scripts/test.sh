@@ -7,7 +7,5 @@ start=$(date +%s)
 echo "== cargo fmt --check"; cargo fmt --all -- --check
 echo "== cargo clippy"; cargo clippy --workspace --all-targets -- -D warnings
 echo "== cargo test (unit + SITL integration)"; cargo test --workspace
-if [ -x scripts/python-tests.sh ]; then
-  echo "== python client tests"; ./scripts/setup-python.sh; ./scripts/python-tests.sh
-fi
+echo "== python client tests"; ./scripts/python-tests.sh
 echo "== all tests passed in $(( $(date +%s) - start )) s"
