@@ -325,11 +325,11 @@ fn weight_change_in_flight_rebuilds_off_the_loop_and_keeps_flying() {
     run_until(&mut v, &mut sim, 1.0, &mut notes, |_, _| false);
     let cfg = v.take_rebuild_request().expect("a rebuild is requested");
     assert!(v.take_rebuild_request().is_none(), "requested once");
-    assert_eq!(cfg.r[2], 5.0);
+    assert_eq!(cfg.cascade.r[2], 5.0);
     // The old controller flies while the new one is built.
     run_until(&mut v, &mut sim, 2.0, &mut notes, |_, _| false);
     assert!((sim.x[ix::Z] - 2.0).abs() < 0.3);
-    let built = autopilot::control::Cascade::new(&cfg);
+    let built = autopilot::core::controller::Controller::new(&cfg);
     v.install_cascade(cfg, built);
     run_until(&mut v, &mut sim, 10.0, &mut notes, |_, _| false);
     assert!((sim.x[ix::Z] - 2.0).abs() < 0.3, "z {}", sim.x[ix::Z]);
@@ -400,4 +400,54 @@ fn tiny_acceptance_radius_fly_through_corners_complete() {
         .filter(|n| matches!(n, Note::ItemReached(_)))
         .count();
     assert_eq!(reached, corners.len() + 2);
+}
+
+#[test]
+fn nonlinear_controller_flies_the_mission_when_selected_in_flight() {
+    let mut v = Vehicle::new(ParamTable::new(), ORIGIN);
+    let mut sim = Sim {
+        p: Params::nominal(),
+        x: State12::zeros(),
+        t_s: 0.0,
+    };
+    let mut notes = vec![];
+    run_until(&mut v, &mut sim, 0.2, &mut notes, |_, _| false);
+    let land = RawItem {
+        seq: 2,
+        frame: frame::GLOBAL_RELATIVE_ALT_INT,
+        command: cmd::LAND,
+        params: [f32::NAN; 4],
+        x: 0,
+        y: 0,
+        z: 0.0,
+        current: 0,
+        autocontinue: 1,
+    };
+    v.store_mission(vec![
+        wp(0, 4.0, 0.0, 2.5, 0.0, 0.5),
+        wp(1, 4.0, 4.0, 2.5, 1.0, 0.5),
+        land,
+    ])
+    .unwrap();
+    v.request(Request::Arm).unwrap();
+    v.request(Request::SetMode(NavMode::Mission)).unwrap();
+    run_until(&mut v, &mut sim, 8.0, &mut notes, |_, _| false);
+    assert_eq!(v.control_stats().active, 0);
+    // MPC_CONTROLLER is a runtime parameter: switch in flight.
+    v.params.set("MPC_CONTROLLER", 1.0, true).unwrap();
+    let mut saw_nonlinear = false;
+    let mut max_tilt = 0.0f64;
+    assert!(run_until(&mut v, &mut sim, 200.0, &mut notes, |v, s| {
+        saw_nonlinear |= v.control_stats().active == 1;
+        max_tilt = max_tilt.max(s.x[ix::ROLL].abs()).max(s.x[ix::PITCH].abs());
+        !v.armed()
+    }));
+    assert!(saw_nonlinear, "the nonlinear MPC commanded");
+    assert!(max_tilt < 0.2, "tilt {max_tilt}");
+    assert!(
+        (sim.x[ix::X] - 4.0).abs() < 0.6 && (sim.x[ix::Y] - 4.0).abs() < 0.6,
+        "landed at ({}, {})",
+        sim.x[ix::X],
+        sim.x[ix::Y]
+    );
 }

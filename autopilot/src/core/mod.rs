@@ -1,6 +1,7 @@
 //! Commander, mission and reference path: pure, time passed in.
 
 pub mod commander;
+pub mod controller;
 pub mod geo;
 pub mod mission;
 pub mod nav;

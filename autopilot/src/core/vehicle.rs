@@ -1,10 +1,13 @@
 //! The vehicle core: commander, navigation, mission and the cascade, stepped with vehicle time.
 //! The shell owns exactly one of these; everything here is synchronous and deterministic.
 
-use crate::control::{Cascade, CascadeConfig, ControlOutput, RefPoint};
+use crate::control::nmpc::switcher::SwitcherConfig;
+use crate::control::nmpc::NmpcConfig;
+use crate::control::{CascadeConfig, ControlOutput, RefPoint};
 use crate::core::commander::{
     self, Context, Denied, Event, GcsLossAction, LandedState, NavMode, PreArm, State,
 };
+use crate::core::controller::Controller;
 use crate::core::geo::{yaw_enu_from_heading, GeoPoint, LocalOrigin};
 use crate::core::mission::exec::{Finish, Frame, MissionExec};
 use crate::core::mission::{self, ItemError, MissionStore, RawItem, ValidationLimits};
@@ -133,7 +136,7 @@ pub struct Vehicle {
     /// Parameters (the shell applies PARAM_SET here).
     pub params: ParamTable,
     params_gen: u64,
-    cascade: Option<Cascade>,
+    cascade: Option<Controller>,
     cascade_error: Option<String>,
     state: State,
     mode: NavMode,
@@ -155,11 +158,10 @@ pub struct Vehicle {
     touchdown_s: Option<f64>,
     speed_override: Option<f64>,
     stats: ControlStats,
-    nmpc_warned: bool,
     notes: Vec<Note>,
     pending_takeoff_alt: Option<f64>,
     pending_reposition: Option<Target>,
-    wanted_config: Option<CascadeConfig>,
+    wanted_config: Option<SwitcherConfig>,
     rebuild_requested: bool,
 }
 
@@ -191,7 +193,6 @@ impl Vehicle {
             touchdown_s: None,
             speed_override: None,
             stats: ControlStats::default(),
-            nmpc_warned: false,
             notes: vec![],
             pending_takeoff_alt: None,
             pending_reposition: None,
@@ -200,6 +201,20 @@ impl Vehicle {
         };
         v.rebuild_if_needed();
         v
+    }
+
+    /// The controller configuration the parameters describe (the kind, `MPC_CONTROLLER`, is
+    /// applied per step and is not part of it).
+    pub fn controller_config(p: &ParamTable) -> SwitcherConfig {
+        let cascade = Self::cascade_config(p);
+        SwitcherConfig {
+            nmpc: NmpcConfig {
+                ts_s: cascade.ts_s,
+                ..NmpcConfig::default()
+            },
+            cascade,
+            ..SwitcherConfig::default()
+        }
     }
 
     /// The cascade configuration the parameters describe.
@@ -261,7 +276,7 @@ impl Vehicle {
             return;
         }
         self.params_gen = self.params.generation();
-        let cfg = Self::cascade_config(&self.params);
+        let cfg = Self::controller_config(&self.params);
         let same = self
             .cascade
             .as_ref()
@@ -271,7 +286,7 @@ impl Vehicle {
             self.wanted_config = None;
         } else if self.cascade.is_none() {
             // First build: synchronous (before the shell reports "listening").
-            let r = Cascade::new(&cfg);
+            let r = Controller::new(&cfg);
             self.install_cascade(cfg, r);
         } else {
             // Building takes seconds (terminal sets): the shell builds it off the loop and
@@ -279,22 +294,10 @@ impl Vehicle {
             self.wanted_config = Some(cfg);
             self.rebuild_requested = false;
         }
-        let want_nl = self.params.get("MPC_CONTROLLER") as u8 == 1;
-        if want_nl && !self.nmpc_warned {
-            self.note(
-                4,
-                "MPC_CONTROLLER=1: nonlinear MPC not available yet, flying the linear cascade"
-                    .into(),
-            );
-            self.nmpc_warned = true;
-        }
-        if !want_nl {
-            self.nmpc_warned = false;
-        }
     }
 
     /// A controller configuration to build off the loop (once per change), if any.
-    pub fn take_rebuild_request(&mut self) -> Option<CascadeConfig> {
+    pub fn take_rebuild_request(&mut self) -> Option<SwitcherConfig> {
         if self.rebuild_requested {
             return None;
         }
@@ -304,11 +307,7 @@ impl Vehicle {
 
     /// Install a controller built for `cfg` (stale builds, for a configuration that has since
     /// changed again, are dropped). A failed build keeps the previous controller.
-    pub fn install_cascade(
-        &mut self,
-        cfg: CascadeConfig,
-        built: Result<Cascade, crate::control::ControlError>,
-    ) {
+    pub fn install_cascade(&mut self, cfg: SwitcherConfig, built: Result<Controller, String>) {
         if let Some(w) = &self.wanted_config {
             if *w != cfg {
                 return;
@@ -316,10 +315,7 @@ impl Vehicle {
         }
         self.wanted_config = None;
         match built {
-            Ok(mut c) => {
-                if let Some(x) = &self.x {
-                    c.reset(x);
-                }
+            Ok(c) => {
                 if self.cascade.is_some() {
                     self.note(6, "controller rebuilt with the new parameters".into());
                 }
@@ -339,7 +335,7 @@ impl Vehicle {
     /// Build a pending controller now, on this thread (in-process use without a shell).
     pub fn rebuild_now(&mut self) {
         if let Some(cfg) = self.wanted_config.clone() {
-            let r = Cascade::new(&cfg);
+            let r = Controller::new(&cfg);
             self.install_cascade(cfg, r);
         }
     }
@@ -795,11 +791,7 @@ impl Vehicle {
         if !self.armed() {
             return false;
         }
-        let ts = self
-            .cascade
-            .as_ref()
-            .map(|c| c.config().ts_s)
-            .unwrap_or(0.1);
+        let ts = self.cascade.as_ref().map(|c| c.ts_s()).unwrap_or(0.1);
         let due = match self.last_control_s {
             None => true,
             Some(t) => now_s - t >= ts - 1e-6,
@@ -891,11 +883,7 @@ impl Vehicle {
             return;
         }
         // Advance the reference one period and preview the horizon.
-        let n = self
-            .cascade
-            .as_ref()
-            .map(|c| c.config().horizon)
-            .unwrap_or(1);
+        let n = self.cascade.as_ref().map(|c| c.horizon()).unwrap_or(1);
         if self.targets.is_empty() {
             if let Some(p) = self.planner {
                 self.targets.push(stop_at(&cfg, p.pos_enu_m, None));
@@ -924,7 +912,8 @@ impl Vehicle {
         if self.refs.is_empty() {
             return;
         }
-        let out: ControlOutput = c.step(self.now_s, x, &self.refs);
+        let nonlinear = self.params.get("MPC_CONTROLLER") as i64 == 1;
+        let (out, active): (ControlOutput, u8) = c.step(nonlinear, self.now_s, x, &self.refs);
         let finite = out.u.iter().all(|v| v.is_finite());
         if out.fallback || !finite {
             self.stats.fallbacks += 1;
@@ -946,7 +935,7 @@ impl Vehicle {
             self.stats.extra_mass_kg = out.extra_mass_kg;
         }
         self.stats.softened = out.softened;
-        self.stats.active = 0;
+        self.stats.active = active;
     }
 
     /// Record the solve time the shell measured.

@@ -168,7 +168,7 @@ pub async fn run(cfg: Config, shutdown: impl Future<Output = ()>) -> Result<(), 
         if let Some(cfg) = sh.v.take_rebuild_request() {
             let tx = built_tx.clone();
             tokio::task::spawn_blocking(move || {
-                let r = crate::control::Cascade::new(&cfg);
+                let r = crate::core::controller::Controller::new(&cfg);
                 let _ = tx.send((cfg, r));
             });
         }

@@ -8,7 +8,7 @@ use super::{Mutability::*, ParamDef, ParamKind::*};
 pub const DEFS: &[ParamDef] = &[
     // Controller structure (setup-only: they rebuild the QPs).
     ParamDef { name: "MPC_CONTROLLER", kind: Int, default: 0.0, min: 0.0, max: 1.0, unit: "", mutability: Runtime,
-        doc: "Position controller: 0 linear MPC cascade, 1 nonlinear MPC (stored; falls back to 0 until wired)" },
+        doc: "Position controller: 0 linear MPC cascade, 1 nonlinear MPC (switchable in flight, bumpless; falls back to the cascade on a failed solve)" },
     ParamDef { name: "MPC_TS", kind: Real, default: 0.1, min: 0.01, max: 0.5, unit: "s", mutability: SetupOnly,
         doc: "Control period Ts (rounded to a multiple of the plant period)" },
     ParamDef { name: "MPC_N", kind: Int, default: 50.0, min: 1.0, max: 200.0, unit: "", mutability: SetupOnly,
