@@ -21,6 +21,8 @@ pub struct GcsLink {
     pub rates: RateTable,
     /// Wall time a HEARTBEAT was last heard on this link, s.
     pub last_heartbeat_s: Option<f64>,
+    /// HOME_POSITION was requested before home was known: send it once it is.
+    pub pending_home: bool,
 }
 
 impl GcsLink {
@@ -39,6 +41,7 @@ impl GcsLink {
             enc: Encoder::new(id),
             rates: RateTable::new(),
             last_heartbeat_s: None,
+            pending_home: false,
         })
     }
 

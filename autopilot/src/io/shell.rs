@@ -350,6 +350,7 @@ impl Shell {
             let _ = self.plant.try_send_to(&f, self.plant_addr);
             self.last_answered_usec = Some(s.time_usec);
             self.flush_notes();
+            self.send_streams(now);
         }
     }
 
@@ -469,6 +470,27 @@ impl Shell {
                     now,
                 );
             }
+            MavMessage::FILE_TRANSFER_PROTOCOL(f) => {
+                // No MAVLink FTP here: NAK every request at once (error 4, UnknownCommand) so
+                // clients that try FTP first (MAVProxy's parameter download) fall back quickly.
+                let req = &f.payload;
+                let mut payload = [0u8; 251];
+                let seq = u16::from_le_bytes([req[0], req[1]]).wrapping_add(1);
+                payload[0..2].copy_from_slice(&seq.to_le_bytes());
+                payload[2] = req[2]; // session
+                payload[3] = 129; // NAK
+                payload[4] = 1; // size
+                payload[5] = req[3]; // the request's opcode
+                payload[12] = 4; // UnknownCommand
+                self.links[link].send(&MavMessage::FILE_TRANSFER_PROTOCOL(
+                    FILE_TRANSFER_PROTOCOL_DATA {
+                        target_network: 0,
+                        target_system: peer.sysid,
+                        target_component: peer.compid,
+                        payload,
+                    },
+                ));
+            }
             MavMessage::PING(p) if p.target_system == 0 => {
                 self.links[link].send(&MavMessage::PING(PING_DATA {
                     time_usec: p.time_usec,
@@ -552,6 +574,7 @@ impl Shell {
                         uid2: [0; 18],
                     }));
                 }
+                Follow::Stream(242) if snap.home.is_none() => self.links[link].pending_home = true,
                 Follow::Stream(id) => {
                     if let Some((_, s)) = telemetry::stream(id) {
                         if id == 251 {
@@ -616,10 +639,24 @@ impl Shell {
         // Mission protocol timeouts.
         let outs = self.mission.on_tick(now);
         self.mission_out(outs);
-        // Streams.
+        self.send_streams(now);
+        self.flush_notes();
+        let _ = char_array::<1>; // keep the helper in scope for encoders
+    }
+
+    /// Send every stream that is due (checked on the wall tick and after every plant state).
+    fn send_streams(&mut self, now: f64) {
         let snap = self.snapshot();
+        let vehicle_s = self.v.now_s();
         for l in &mut self.links {
-            for i in l.rates.due(now) {
+            if l.pending_home {
+                // Requested before home was known: send it as soon as it is.
+                if let Some(m) = telemetry::home_position::encode(&snap) {
+                    l.send(&m);
+                    l.pending_home = false;
+                }
+            }
+            for i in l.rates.due(now, vehicle_s) {
                 let s = &STREAMS[i];
                 if s.id == 251 {
                     for m in controller::encode_all(&snap) {
@@ -630,7 +667,5 @@ impl Shell {
                 }
             }
         }
-        self.flush_notes();
-        let _ = char_array::<1>; // keep the helper in scope for encoders
     }
 }

@@ -220,12 +220,20 @@ pub fn stream(id: u32) -> Option<(usize, &'static Stream)> {
     STREAMS.iter().enumerate().find(|(_, s)| s.id == id)
 }
 
-/// Per-link intervals, in wall-clock seconds (None: off).
+/// Per-link intervals, s (None: off). A stream is due when its interval has passed in vehicle
+/// time (as PX4 schedules streams on its lockstep clock, so a client that measures in vehicle time
+/// sees the nominal rates however fast the simulation runs) or in wall time (so telemetry keeps
+/// flowing while the plant is paused or gone), and never more often than every
+/// [`MIN_WALL_GAP_S`] of wall time, which bounds the load in fast lockstep.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RateTable {
     interval_s: Vec<Option<f64>>,
-    next_s: Vec<f64>,
+    last_wall_s: Vec<f64>,
+    last_vehicle_s: Vec<f64>,
 }
+
+/// Smallest wall-clock spacing of one stream's messages, s.
+pub const MIN_WALL_GAP_S: f64 = 0.01;
 
 impl Default for RateTable {
     fn default() -> Self {
@@ -256,8 +264,14 @@ impl RateTable {
                     }
                 })
                 .collect(),
-            next_s: vec![0.0; STREAMS.len()],
+            last_wall_s: vec![f64::NEG_INFINITY; STREAMS.len()],
+            last_vehicle_s: vec![f64::NEG_INFINITY; STREAMS.len()],
         }
+    }
+
+    fn restart(&mut self, i: usize) {
+        self.last_wall_s[i] = f64::NEG_INFINITY;
+        self.last_vehicle_s[i] = f64::NEG_INFINITY;
     }
 
     /// SET_MESSAGE_INTERVAL semantics: `interval_us` -1 off, 0 default, > 0 that interval.
@@ -265,7 +279,7 @@ impl RateTable {
         &mut self,
         msg_id: u32,
         interval_us: f64,
-        now_s: f64,
+        _now_s: f64,
     ) -> Result<(), RateError> {
         let (i, s) = stream(msg_id).ok_or(RateError::Unsupported)?;
         if !interval_us.is_finite() {
@@ -283,7 +297,7 @@ impl RateTable {
             // Faster than 200 Hz is pointless on this link.
             Some((interval_us * 1e-6).max(0.005))
         };
-        self.next_s[i] = now_s;
+        self.restart(i);
         Ok(())
     }
 
@@ -294,8 +308,9 @@ impl RateTable {
     }
 
     /// REQUEST_DATA_STREAM: a group (0 = all) at a rate, or stopped.
-    pub fn set_group(&mut self, group: u8, rate_hz: u16, start: bool, now_s: f64) {
-        for (i, s) in STREAMS.iter().enumerate() {
+    pub fn set_group(&mut self, group: u8, rate_hz: u16, start: bool, _now_s: f64) {
+        for i in 0..STREAMS.len() {
+            let s = &STREAMS[i];
             if s.group == 255 || (group != 0 && s.group != group) {
                 continue;
             }
@@ -304,20 +319,25 @@ impl RateTable {
             } else {
                 None
             };
-            self.next_s[i] = now_s;
+            self.restart(i);
         }
     }
 
-    /// Streams due at `now_s` (wall clock), marking them sent.
-    pub fn due(&mut self, now_s: f64) -> Vec<usize> {
+    /// Streams due at wall time `wall_s` and vehicle time `vehicle_s`, marking them sent.
+    pub fn due(&mut self, wall_s: f64, vehicle_s: f64) -> Vec<usize> {
         let mut out = vec![];
         for i in 0..STREAMS.len() {
-            if let Some(iv) = self.interval_s[i] {
-                if now_s >= self.next_s[i] {
-                    out.push(i);
-                    // Catch up without bursts after a stall.
-                    self.next_s[i] = (self.next_s[i] + iv).max(now_s);
-                }
+            let Some(iv) = self.interval_s[i] else {
+                continue;
+            };
+            let dw = wall_s - self.last_wall_s[i];
+            let dv = vehicle_s - self.last_vehicle_s[i];
+            // dv < 0: the plant restarted its clock.
+            let elapsed = dw >= iv || dv >= iv - 1e-9 || dv < 0.0;
+            if elapsed && dw >= MIN_WALL_GAP_S {
+                out.push(i);
+                self.last_wall_s[i] = wall_s;
+                self.last_vehicle_s[i] = vehicle_s;
             }
         }
         out
@@ -336,35 +356,68 @@ mod tests {
             let mut n = 0;
             let mut t = from;
             while t < to {
-                n += r.due(t).iter().filter(|&&i| i == idx).count();
+                n += r.due(t, t).iter().filter(|&&i| i == idx).count();
                 t += 0.001;
             }
             n
         };
-        assert_eq!(count(&mut r, 31, 0.0, 10.0), 100); // 10 Hz default
+        let near = |n: usize, want: usize| n + 1 >= want && n <= want + 1;
+        let n = count(&mut r, 31, 0.0, 10.0);
+        assert!(near(n, 100), "{n}"); // 10 Hz default
         r.set_interval_us(31, 20_000.0, 10.0).unwrap();
-        assert_eq!(count(&mut r, 31, 10.0, 20.0), 500);
+        let n = count(&mut r, 31, 10.0, 20.0);
+        assert!(near(n, 500), "{n}");
         r.set_interval_us(31, -1.0, 20.0).unwrap();
         assert_eq!(count(&mut r, 31, 20.0, 30.0), 0);
         assert_eq!(r.interval_us(31), Some(-1));
         r.set_interval_us(31, 0.0, 30.0).unwrap();
-        assert_eq!(count(&mut r, 31, 30.0, 40.0), 100);
+        let n = count(&mut r, 31, 30.0, 40.0);
+        assert!(near(n, 100), "{n}");
         assert_eq!(
             r.set_interval_us(9999, 1.0, 0.0),
             Err(RateError::Unsupported)
         );
         assert_eq!(count(&mut r, 115, 0.0, 10.0), 0);
         r.set_interval_us(115, 1e6 / 15.0, 40.0).unwrap();
-        assert_eq!(count(&mut r, 115, 40.0, 42.0), 30);
+        let n = count(&mut r, 115, 40.0, 42.0);
+        assert!(near(n, 30), "{n}");
     }
 
     #[test]
     fn data_stream_groups() {
         let mut r = RateTable::new();
         r.set_group(0, 0, false, 0.0);
-        assert!(r.due(100.0).is_empty());
+        assert!(r.due(100.0, 100.0).is_empty());
         r.set_group(6, 5, true, 100.0);
-        let due: Vec<u32> = r.due(100.0).into_iter().map(|i| STREAMS[i].id).collect();
+        let due: Vec<u32> = r
+            .due(100.0, 100.0)
+            .into_iter()
+            .map(|i| STREAMS[i].id)
+            .collect();
         assert_eq!(due, vec![33, 32]);
+    }
+
+    #[test]
+    fn rates_follow_vehicle_time_in_fast_lockstep_with_a_wall_cap() {
+        let mut r = RateTable::new();
+        let (idx, _) = stream(31).unwrap(); // 10 Hz
+                                            // 5x real time: 10 s of vehicle time in 2 s of wall time, one check per 10 ms vehicle.
+        let mut n = 0;
+        for k in 0..1000 {
+            let v = k as f64 * 0.01;
+            n += r.due(v / 5.0, v).iter().filter(|&&i| i == idx).count();
+        }
+        assert!(
+            (95..=101).contains(&n),
+            "{n} messages for 10 s of vehicle time at 10 Hz"
+        );
+        // 1000x: the wall-clock gap caps it (1 s of wall: at most 100), so slow clients keep up.
+        let mut r = RateTable::new();
+        let mut n = 0;
+        for k in 0..100_000 {
+            let v = k as f64 * 0.01;
+            n += r.due(v / 1000.0, v).iter().filter(|&&i| i == idx).count();
+        }
+        assert!(n <= 101, "{n}");
     }
 }
