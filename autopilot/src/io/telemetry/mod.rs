@@ -309,8 +309,7 @@ impl RateTable {
 
     /// REQUEST_DATA_STREAM: a group (0 = all) at a rate, or stopped.
     pub fn set_group(&mut self, group: u8, rate_hz: u16, start: bool, _now_s: f64) {
-        for i in 0..STREAMS.len() {
-            let s = &STREAMS[i];
+        for (i, s) in STREAMS.iter().enumerate() {
             if s.group == 255 || (group != 0 && s.group != group) {
                 continue;
             }
