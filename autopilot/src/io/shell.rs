@@ -83,8 +83,8 @@ struct Shell {
     last_hb_state: Option<(bool, u32)>,
 }
 
-/// The clock heartbeats and stream rates run on: it advances by the larger of the wall-clock and
-/// the vehicle-time steps. In real time both agree; in a lockstep run faster than real time the
+/// The clock heartbeats run on: it advances by the larger of the wall-clock and the vehicle-time
+/// steps. In real time both agree; in a lockstep run faster than real time the
 /// streams keep their rates in vehicle time (as PX4 in lockstep does), so a recorder sees every
 /// second of the flight; while the vehicle is paused, heartbeats still go out on the wall clock,
 /// which is what keeps MAVSDK's 3 s link timeout happy.
@@ -199,7 +199,7 @@ pub async fn run(cfg: Config, shutdown: impl Future<Output = ()>) -> Result<(), 
         if let Some(cfg) = sh.v.take_rebuild_request() {
             let tx = built_tx.clone();
             tokio::task::spawn_blocking(move || {
-                let r = crate::control::Cascade::new(&cfg);
+                let r = crate::core::controller::Controller::new(&cfg);
                 let _ = tx.send((cfg, r));
             });
         }
@@ -385,6 +385,7 @@ impl Shell {
                 .advance(now, Some(s.time_usec as f64 * 1e-6));
             self.publish(tel);
             self.flush_notes();
+            self.send_streams(now);
         }
     }
 
@@ -504,6 +505,27 @@ impl Shell {
                     now,
                 );
             }
+            MavMessage::FILE_TRANSFER_PROTOCOL(f) => {
+                // No MAVLink FTP here: NAK every request at once (error 4, UnknownCommand) so
+                // clients that try FTP first (MAVProxy's parameter download) fall back quickly.
+                let req = &f.payload;
+                let mut payload = [0u8; 251];
+                let seq = u16::from_le_bytes([req[0], req[1]]).wrapping_add(1);
+                payload[0..2].copy_from_slice(&seq.to_le_bytes());
+                payload[2] = req[2]; // session
+                payload[3] = 129; // NAK
+                payload[4] = 1; // size
+                payload[5] = req[3]; // the request's opcode
+                payload[12] = 4; // UnknownCommand
+                self.links[link].send(&MavMessage::FILE_TRANSFER_PROTOCOL(
+                    FILE_TRANSFER_PROTOCOL_DATA {
+                        target_network: 0,
+                        target_system: peer.sysid,
+                        target_component: peer.compid,
+                        payload,
+                    },
+                ));
+            }
             MavMessage::PING(p) if p.target_system == 0 => {
                 self.links[link].send(&MavMessage::PING(PING_DATA {
                     time_usec: p.time_usec,
@@ -587,6 +609,7 @@ impl Shell {
                         uid2: [0; 18],
                     }));
                 }
+                Follow::Stream(242) if snap.home.is_none() => self.links[link].pending_home = true,
                 Follow::Stream(id) => {
                     if let Some((_, s)) = telemetry::stream(id) {
                         if id == 251 {
@@ -615,7 +638,7 @@ impl Shell {
         self.flush_notes();
     }
 
-    /// Heartbeats (1 Hz) and the streams that are due on the telemetry clock.
+    /// Heartbeats at 1 Hz on the telemetry clock (streams: `send_streams`).
     fn publish(&mut self, tel_s: f64) {
         if tel_s >= self.next_heartbeat_s {
             self.next_heartbeat_s = tel_s + 1.0;
@@ -624,24 +647,6 @@ impl Shell {
                 self.broadcast(&hb);
                 let f = self.plant_enc.encode(&hb);
                 let _ = self.plant.try_send_to(&f, self.plant_addr);
-            }
-        }
-        // Streams: the snapshot is only taken when something is due (this runs every plant step).
-        let due: Vec<Vec<usize>> = self.links.iter_mut().map(|l| l.rates.due(tel_s)).collect();
-        if due.iter().all(Vec::is_empty) {
-            return;
-        }
-        let snap = self.snapshot();
-        for (l, due) in self.links.iter_mut().zip(due) {
-            for i in due {
-                let s = &STREAMS[i];
-                if s.id == 251 {
-                    for m in controller::encode_all(&snap) {
-                        l.send(&m);
-                    }
-                } else if let Some(m) = (s.encode)(&snap) {
-                    l.send(&m);
-                }
             }
         }
     }
@@ -674,7 +679,33 @@ impl Shell {
         // Mission protocol timeouts.
         let outs = self.mission.on_tick(now);
         self.mission_out(outs);
+        self.send_streams(now);
         self.flush_notes();
         let _ = char_array::<1>; // keep the helper in scope for encoders
+    }
+
+    /// Send every stream that is due (checked on the wall tick and after every plant state).
+    fn send_streams(&mut self, now: f64) {
+        let snap = self.snapshot();
+        let vehicle_s = self.v.now_s();
+        for l in &mut self.links {
+            if l.pending_home {
+                // Requested before home was known: send it as soon as it is.
+                if let Some(m) = telemetry::home_position::encode(&snap) {
+                    l.send(&m);
+                    l.pending_home = false;
+                }
+            }
+            for i in l.rates.due(now, vehicle_s) {
+                let s = &STREAMS[i];
+                if s.id == 251 {
+                    for m in controller::encode_all(&snap) {
+                        l.send(&m);
+                    }
+                } else if let Some(m) = (s.encode)(&snap) {
+                    l.send(&m);
+                }
+            }
+        }
     }
 }
