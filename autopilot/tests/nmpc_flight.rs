@@ -86,3 +86,32 @@ fn nmpc_takes_the_2m_45deg_step_better_than_the_linear_cascade() {
     let target = step_reference(0.0).pos_enu_m;
     assert!((last.x.fixed_rows::<3>(ix::X) - target).norm() < 0.005);
 }
+
+#[test]
+fn soft_tilt_limit_reduces_the_tilt() {
+    let max_tilt = |tilt: Option<f64>| {
+        let mut config = offline_config(ControllerKind::Nonlinear, 30);
+        config.nmpc.tilt_limit_rad = tilt;
+        let mut sw = Switcher::new(&config).unwrap();
+        let mut softened = 0;
+        let log = fly(&mut Plant::nominal(), TS, 30, 100, step_reference, |t, x, r| {
+            let out = sw.step(t, x, r);
+            softened += out.nmpc.map(|n| n.softened).unwrap_or(0);
+            out.u
+        });
+        assert_eq!(sw.stats().fallbacks, 0);
+        // The limit is on roll and pitch separately.
+        let tilt = log
+            .iter()
+            .map(|r| r.x[ix::ROLL].abs().max(r.x[ix::PITCH].abs()))
+            .fold(0.0, f64::max);
+        (tilt, softened)
+    };
+    let (free, free_soft) = max_tilt(None);
+    let (limited, soft) = max_tilt(Some(0.05));
+    eprintln!("max tilt free {free:.4} rad, limited {limited:.4} rad ({soft} softened nodes)");
+    assert_eq!(free_soft, 0);
+    assert!(free > 0.06, "the step must tilt beyond the limit unconstrained: {free}");
+    assert!(limited < free * 0.8, "{limited} vs {free}");
+    assert!(limited < 0.05 * 1.05, "soft limit overshoot: {limited}");
+}

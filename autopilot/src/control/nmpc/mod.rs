@@ -96,7 +96,7 @@ impl Default for NmpcConfig {
             r_rate: 10.0,
             terminal_scale: 1.0,
             tilt_limit_rad: None,
-            tilt_slack_weights: (100.0, 1000.0),
+            tilt_slack_weights: (1.0e4, 1.0e5),
             velocity_feedforward_max_m_s: Some(1.0),
             slew_constraints: false,
             iterative_refinement: false,
