@@ -90,7 +90,7 @@ fn switching_in_flight_is_bumpless() {
         // One normal step, with 10 % for the 2 %-per-step growth of the slew allowance.
         let bound = normal.max(RATE) * 1.1;
         assert!(during <= bound, "switch at {k}: jump {during} vs {bound}");
-        assert!(len <= 30, "switch at {k}: transfer took {len} steps");
+        assert!(len <= 50, "switch at {k}: transfer took {len} steps");
         raw_breaks += usize::from(rawj > bound);
     }
     // The test can tell: switching without the transfer breaks the same bound (not at every

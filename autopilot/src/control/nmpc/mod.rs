@@ -81,22 +81,22 @@ impl Default for NmpcConfig {
         q[quad_model::ix::ROLL] = 5.0;
         q[quad_model::ix::PITCH] = 5.0;
         q[quad_model::ix::YAW] = 5.0;
-        q[quad_model::ix::VX] = 20.0;
-        q[quad_model::ix::VY] = 20.0;
-        q[quad_model::ix::VZ] = 100.0;
-        q[quad_model::ix::X] = 40.0;
-        q[quad_model::ix::Y] = 40.0;
-        q[quad_model::ix::Z] = 200.0;
+        q[quad_model::ix::VX] = 300.0;
+        q[quad_model::ix::VY] = 300.0;
+        q[quad_model::ix::VZ] = 300.0;
+        q[quad_model::ix::X] = 1000.0;
+        q[quad_model::ix::Y] = 1000.0;
+        q[quad_model::ix::Z] = 10000.0;
         Self {
             ts_s: 0.1,
             horizon: 50,
             substeps: 1,
             q_diag: q,
-            r: 2.0,
-            r_rate: 10.0,
+            r: 1.0,
+            r_rate: 1.0,
             terminal_scale: 1.0,
             tilt_limit_rad: None,
-            tilt_slack_weights: (1.0e4, 1.0e5),
+            tilt_slack_weights: (1.0e6, 1.0e6),
             velocity_feedforward_max_m_s: Some(1.0),
             slew_constraints: false,
             iterative_refinement: false,
