@@ -205,7 +205,7 @@ fn mission_from_the_ground_takes_off_first_and_land_item_disarms() {
         max_alt = max_alt.max(s.x[ix::Z]);
         !v.armed()
     }));
-    assert!(max_alt > 1.8);
+    assert!(max_alt > 1.8, "max alt {max_alt}; notes {notes:?}");
     assert!(
         (sim.x[ix::X] - 3.0).abs() < 0.6,
         "landed at x {}",

@@ -122,11 +122,66 @@ impl Planner {
             return 0;
         };
         let next = targets.get(1).filter(|_| t.pass_radius_m.is_some());
-        let arrived = self.follow(t, next, dt_s);
-        if arrived && next.is_some() {
-            1
-        } else {
-            0
+        match next {
+            // Along a path: follow the legs exactly.
+            Some(n) => usize::from(self.follow(t, Some(n), dt_s)),
+            None => {
+                self.chase(t, false, dt_s);
+                0
+            }
+        }
+    }
+
+    /// Towards a stop target from wherever the reference is (takeoff, hold, land, RTL, the last
+    /// point of a path): speed and acceleration limited in each axis, braking to rest at it.
+    fn chase(&mut self, t: &Target, fly_through: bool, dt_s: f64) {
+        let lim = &t.limits;
+        let d = t.pos_enu_m - self.pos_enu_m;
+        let dist = d.norm();
+        let mut v_des = Vector3::zeros();
+        if dist > 1e-9 {
+            let dir = d / dist;
+            // Brake so that we can stop at the target (sqrt(2 a d)), and never overshoot in one step.
+            // Discrete-time braking speed: stopping in steps of a*dt covers v (v + a dt) / (2a) <= d.
+            let adt = lim.accel_m_s2 * dt_s;
+            let brake = if fly_through {
+                f64::INFINITY
+            } else {
+                0.5 * (-adt + (adt * adt + 8.0 * lim.accel_m_s2 * dist).sqrt())
+            };
+            let mut v = dir * brake.min(dist / dt_s).min(1e3);
+            let vxy = (v.x * v.x + v.y * v.y).sqrt();
+            if vxy > lim.speed_xy_m_s {
+                v *= lim.speed_xy_m_s / vxy;
+            }
+            let vz_max = if v.z > 0.0 {
+                lim.speed_up_m_s
+            } else {
+                lim.speed_down_m_s
+            };
+            if v.z.abs() > vz_max {
+                v *= vz_max / v.z.abs();
+            }
+            v_des = v;
+        }
+        let mut a = (v_des - self.vel_enu_m_s) / dt_s;
+        let an = a.norm();
+        if an > lim.accel_m_s2 {
+            a *= lim.accel_m_s2 / an;
+        }
+        self.vel_enu_m_s += a * dt_s;
+        self.pos_enu_m += self.vel_enu_m_s * dt_s;
+        if !fly_through
+            && (t.pos_enu_m - self.pos_enu_m).norm() < 1e-4
+            && self.vel_enu_m_s.norm() < 1e-3
+        {
+            self.pos_enu_m = t.pos_enu_m;
+            self.vel_enu_m_s = Vector3::zeros();
+        }
+        if let Some(y) = t.yaw_rad {
+            let e = wrap_pi(y - self.yaw_rad);
+            let step = lim.yaw_rate_rad_s * dt_s;
+            self.yaw_rad = wrap_pi(self.yaw_rad + e.clamp(-step, step));
         }
     }
 
@@ -181,12 +236,16 @@ impl Planner {
             self.pos_enu_m = t.pos_enu_m;
             // The last step moves only the remaining distance; at a stop target the speed then
             // decays within the limit (see above) rather than dropping to zero at once.
-            self.vel_enu_m_s = dir
-                * if next.is_some() {
-                    speed
-                } else {
-                    (self.vel_enu_m_s.norm() - adt).max(0.0)
-                };
+            // The reference turns at the corner: it leaves along the next leg.
+            self.vel_enu_m_s = match next {
+                Some(n) => {
+                    (n.pos_enu_m - t.pos_enu_m)
+                        .try_normalize(1e-9)
+                        .unwrap_or(dir)
+                        * speed
+                }
+                None => dir * (self.vel_enu_m_s.norm() - adt).max(0.0),
+            };
             return true;
         }
         self.vel_enu_m_s = dir * speed;

@@ -321,7 +321,8 @@ impl MissionExec {
                     }
                 }
                 Phase::InitialClimb { to } => {
-                    if (inp.pos_enu_m.z - to.z).abs() < cfg.accept_radius_m.min(0.5) {
+                    // The climb is done close to its altitude (the reference stops there exactly).
+                    if (inp.pos_enu_m.z - to.z).abs() < cfg.accept_radius_m.min(0.1) {
                         if matches!(it, MissionItem::Takeoff { .. }) {
                             self.last_pos = Some(to);
                             self.advance(items);
