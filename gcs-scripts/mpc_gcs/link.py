@@ -162,6 +162,12 @@ class Link:
         t_end = self.vehicle_time_s + vehicle_s
         self.wait(f"{vehicle_s:.1f} s of vehicle time", lambda m: self.vehicle_time_s >= t_end, vehicle_s + 1.0)
 
+    def spin_wall(self, wall_s: float) -> None:
+        """Receive (and record) for ``wall_s`` of wall time: stream rates are wall-clock."""
+        end = time.monotonic() + wall_s
+        while time.monotonic() < end:
+            self.recv(0.05)
+
     def wait_heartbeat(self, timeout_s: float = 30.0):
         """The autopilot's heartbeat (component 1, not a GCS); locks the target system."""
         hb = self.wait_wall(

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import os
 import re
+import shlex
 import shutil
 import signal
 import socket
@@ -222,7 +223,7 @@ class Sim:
             "--mavsdk-bind", "127.0.0.1:0",
             "--gcs-bind", "127.0.0.1:0",
             "--params-file", str(self.params_file),
-        ] + list(self.autopilot_args)
+        ] + list(self.autopilot_args) + shlex.split(os.environ.get("MPC_SITL_AUTOPILOT_ARGS", ""))
         self.autopilot = _Proc(f"autopilot{self.instance}", argv, self.workdir / f"autopilot-{self.instance}.log", self.workdir)
         self.autopilot.wait_line(r"autopilot listening plant=", self.ready_timeout_s)
 

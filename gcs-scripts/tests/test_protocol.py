@@ -31,12 +31,28 @@ def test_a_quadrotor_heartbeat_and_every_stream(gcs, sim):
     assert (hb.type, hb.autopilot) == (mav.MAV_TYPE_QUADROTOR, mav.MAV_AUTOPILOT_PX4)
     assert hb.base_mode & mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
     assert hb.get_srcSystem() == sim.system_id and hb.get_srcComponent() == 1
-    gcs.spin(3.0)
+    gcs.spin_wall(3.0)  # stream rates are wall-clock (0.5 Hz for the slowest)
     missing = [s for s in STREAMS if s not in gcs.last]
     assert not missing, f"not streamed on the GCS link: {missing}"
     t0 = gcs.last["ATTITUDE_QUATERNION"].time_boot_ms
-    gcs.spin(1.0)
+    gcs.spin_wall(0.5)
     assert gcs.last["ATTITUDE_QUATERNION"].time_boot_ms > t0, "time_boot_ms does not advance"
+
+
+def test_position_and_home_are_the_plants_home_at_rest(gcs):
+    """The plant starts landed at its --home (EPFL); the autopilot must say the same."""
+    from mpc_gcs.geo import EPFL, GeoPoint
+
+    assert gcs.command_long(mav.MAV_CMD_REQUEST_MESSAGE, 242) == mav.MAV_RESULT_ACCEPTED
+    home = gcs.wait_wall("HOME_POSITION", lambda m: True, 3.0, types=["HOME_POSITION"])
+    gcs.spin_wall(0.5)
+    gpi = gcs.last["GLOBAL_POSITION_INT"]
+    for what, lat, lon, alt in (
+        ("HOME_POSITION", home.latitude, home.longitude, home.altitude),
+        ("GLOBAL_POSITION_INT", gpi.lat, gpi.lon, gpi.alt),
+    ):
+        e, n, u = GeoPoint(lat * 1e-7, lon * 1e-7, alt * 1e-3).to_local_enu(EPFL)
+        assert max(abs(e), abs(n), abs(u)) < 0.05, f"{what} is ({e:.1f}, {n:.1f}, {u:.1f}) m ENU from the plant's home"
 
 
 def test_mission_upload_download_round_trip(gcs):
@@ -89,7 +105,7 @@ def test_a_bad_waypoint_is_refused_and_the_stored_mission_kept(gcs):
     bad[2] = replace(bad[2], x=95.0)  # latitude beyond the pole
     ack = gcs.mission_upload(bad)
     assert ack != mav.MAV_MISSION_ACCEPTED, "an out-of-range latitude was accepted"
-    gcs.spin(0.5)
+    gcs.spin_wall(0.5)
     assert len(gcs.statustexts) > n_text, "no STATUSTEXT saying why"
     nan_alt = list(good)
     nan_alt[1] = replace(nan_alt[1], z=math.nan)
