@@ -47,6 +47,9 @@ LETTER_CORNERS_M: tuple[tuple[float, float], ...] = (
     (3.5, 0.0), (2.5, 0.0), (2.5, 1.0), (3.5, 1.0),
 )
 
+#: The hold MAVSDK writes into a waypoint that is not fly-through, s.
+MAVSDK_STOP_HOLD_S = 0.5
+
 #: The course flies the letters in this time, s.
 COURSE_DURATION_S = 40.0
 
@@ -174,13 +177,15 @@ def square_mission(
 ) -> Mission:
     """PX4's "fly square mission including RTL", smaller: take off, three corners, return.
 
-    Corners (side, 0), (side, side), (0, side) east/north of home at ``alt_m``; the fourth
-    side is flown by the final RTL (or a waypoint back home and a land when ``rtl=False``).
+    Corners (side, 0), (side, side), (0, side) east/north of home at ``alt_m``, each a stop
+    (0.5 s hold: what MAVSDK writes for ``is_fly_through=False``); the fourth side is flown by
+    the final RTL (or a waypoint back home and a land when ``rtl=False``).
     """
+    hold = MAVSDK_STOP_HOLD_S
     items = [Item(NAV_TAKEOFF, FRAME_GLOBAL_RELATIVE_ALT, 0.0, 0.0, 0.0, math.nan, home.lat_deg, home.lon_deg, alt_m)]
     for e, n in ((side_m, 0.0), (side_m, side_m), (0.0, side_m)):
         p = GeoPoint.from_local_enu(home, e, n, 0.0)
-        items.append(Item(NAV_WAYPOINT, FRAME_GLOBAL_RELATIVE_ALT, 0.0, acceptance_m, 0.0, math.nan, p.lat_deg, p.lon_deg, alt_m))
+        items.append(Item(NAV_WAYPOINT, FRAME_GLOBAL_RELATIVE_ALT, hold, acceptance_m, 0.0, math.nan, p.lat_deg, p.lon_deg, alt_m))
     if rtl:
         items.append(Item(NAV_RETURN_TO_LAUNCH, FRAME_MISSION, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0))
     else:
@@ -442,7 +447,8 @@ def to_simple_plan(m: Mission) -> SimplePlan:
             speed_m_s=pending_speed,
             is_fly_through=not (hold > 0.0),
             acceptance_radius_m=it.param2 if it.command == NAV_WAYPOINT and it.param2 > 0 else math.nan,
-            loiter_time_s=hold if hold > 0.0 else math.nan,
+            # Not fly-through already means a 0.5 s hold; a longer one needs MAVSDK's loiter time.
+            loiter_time_s=hold if hold > MAVSDK_STOP_HOLD_S else math.nan,
             yaw_deg=it.param4,
             action="takeoff" if it.command == NAV_TAKEOFF else "none",
         )

@@ -72,7 +72,10 @@ def test_square_mission_with_rtl_stays_in_its_corridor(sim):
     worst = max(T.cross_track_m(p, corners) for p in truth.xy(air))
     assert worst < 1.5, f"left the square's corridor by {worst:.2f} m"
     misses = T.corner_miss_m(truth.xy(air), corners[1:4])
-    assert max(misses) < 0.6, f"corner misses {['%.2f' % m for m in misses]} m (acceptance 0.5 m)"
+    assert max(misses) < 0.3, f"corner misses {['%.2f' % m for m in misses]} m (acceptance 0.5 m)"
+    # Away from home the square is flown at 2.5 m: no sag towards the ground on the legs.
+    away = [truth["z"][i] for i in air if math.hypot(truth["x"][i], truth["y"][i]) > 1.0]
+    assert min(away) > 2.0, f"sagged to {min(away):.2f} m on the square's legs (flown at 2.5 m)"
     assert math.dist(truth.xy()[-1], (0.0, 0.0)) < 1.0, "RTL did not bring it home"
     assert truth["landed"][-1] == 1.0
 

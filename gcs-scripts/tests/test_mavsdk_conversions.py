@@ -32,7 +32,7 @@ def same_items(wire, file_items, global_frame: int):
             assert abs(w.z - i.z) < 1e-4
         if i.command == M.NAV_WAYPOINT:
             assert abs(w.param2 - i.param2) < 1e-6, "acceptance radius"
-            assert w.param1 == 0.0, "fly-through"
+            assert w.param1 == i.param1, "hold time (0: fly-through, 0.5 s: a stop)"
         if i.command == M.DO_CHANGE_SPEED:
             assert abs(w.param2 - i.param2) < 1e-6, "speed"
 
