@@ -124,9 +124,10 @@ def run(args) -> int:
             gcs.recv(0.1)
             alt = track.latest(track.alt)
             err = alt - ref
-            if gcs.vehicle_time_s >= next_print:
-                print(f"  {gcs.vehicle_time_s - t_inject:6.1f} {alt:8.3f} {100 * err:8.1f} {track.latest(track.mass):12.3f}", flush=True)
-                next_print += 1.0
+            t_alt = track.alt[-1][0] if track.alt else -math.inf
+            if t_alt >= next_print:
+                print(f"  {t_alt - t_inject:6.1f} {alt:8.3f} {100 * err:8.1f} {track.latest(track.mass):12.3f}", flush=True)
+                next_print = t_alt + 1.0
             worst = min(worst, err)
             if abs(err) > args.tol_m:
                 settled_at = None

@@ -5,6 +5,7 @@ and two vehicles at once (S6)."""
 from __future__ import annotations
 
 import asyncio
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -92,24 +93,27 @@ def test_mavproxy_connects_and_reads_parameters(sim, tmp_path):
 
 
 def test_payload_is_absorbed_altitude_and_mass_estimate(sim):
-    """Scenario S4 with the payload script: 1.1 kg during a hover."""
+    """Scenario S4 with the payload script: 1.1 kg during a 2 m hover, judged on the truth."""
     r = subprocess.run(
         [sys.executable, str(SCRIPTS / "payload.py"), "--url", sim.gcs_url, "--sim-control", sim.sim_control_url,
          "--kg", "1.1", "--takeoff-alt", "2.0", "--watch", "40", "--check", "--land", "--timeout", "280"],
         capture_output=True, text=True, timeout=300,
     )
     assert r.returncode == 0, f"payload.py:\n{r.stdout[-3000:]}\n{r.stderr[-2000:]}"
-    assert "result:" in r.stdout
+    est = re.search(r"mass estimate ([\d.]+) kg for 1.100 kg", r.stdout)
+    assert est, r.stdout[-2000:]
+    assert abs(float(est.group(1)) - 1.1) <= 0.05 * 1.1, f"mass estimate {est.group(1)} kg for 1.1 kg"
     sim.stop()
     truth = T.load(sim.truth_log)
     on = [i for i, m in enumerate(truth["extra_mass_kg"]) if m > 1.0]
     assert on, "the plant never carried the payload"
-    t_on = truth["t_s"][on[0]]
-    t_off = truth["t_s"][on[-1]]
-    tail = truth.rows_between(t_off - 3.0, t_off)
-    err = max(abs(truth["z"][i] - 2.0) for i in tail)
-    assert err < 0.02, f"true altitude {err * 100:.1f} cm off 2.0 m at the end of the payload phase"
+    t_on, t_off = truth["t_s"][on[0]], truth["t_s"][on[-1]]
     assert t_off - t_on > 30.0
+    sag = 2.0 - min(truth["z"][i] for i in truth.rows_between(t_on, t_on + 10.0))
+    assert sag > 0.03, f"a 1.1 kg payload on an 8 kg vehicle should show (sag {sag * 100:.1f} cm)"
+    late = truth.rows_between(t_on + 15.0, t_off)
+    err = max(abs(truth["z"][i] - 2.0) for i in late)
+    assert err < 0.02, f"altitude {err * 100:.1f} cm off 2.0 m from 15 s after the payload on (sag was {sag * 100:.1f} cm)"
 
 
 def test_two_vehicles_fly_at_once(make_sim):
