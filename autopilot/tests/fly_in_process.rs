@@ -240,3 +240,102 @@ fn disarm_in_air_is_refused_and_motors_stay_on() {
         "land then auto-disarm"
     );
 }
+
+#[test]
+fn gcs_link_loss_during_a_mission_follows_nav_dll_act() {
+    for (act, want) in [(0.0, State::Mission), (1.0, State::Rtl), (2.0, State::Land)] {
+        let mut params = ParamTable::new();
+        params.set("NAV_DLL_ACT", act, false).unwrap();
+        let mut v = Vehicle::new(params, ORIGIN);
+        let mut sim = Sim {
+            p: Params::nominal(),
+            x: State12::zeros(),
+            t_s: 0.0,
+        };
+        let mut notes = vec![];
+        run_until(&mut v, &mut sim, 0.2, &mut notes, |_, _| false);
+        v.store_mission(vec![
+            wp(0, 15.0, 0.0, 3.0, 0.0, 1.0),
+            wp(1, 15.0, 15.0, 3.0, 0.0, 1.0),
+        ])
+        .unwrap();
+        v.request(Request::Arm).unwrap();
+        v.request(Request::SetMode(NavMode::Mission)).unwrap();
+        run_until(&mut v, &mut sim, 15.0, &mut notes, |_, _| false);
+        assert_eq!(v.state(), State::Mission);
+        v.gcs_lost();
+        assert_eq!(v.state(), want, "NAV_DLL_ACT={act}");
+        if want != State::Mission {
+            assert!(
+                run_until(&mut v, &mut sim, 200.0, &mut notes, |v, _| !v.armed()),
+                "lands and disarms (act {act})"
+            );
+            assert!(sim.x[ix::Z] < 0.05);
+        }
+    }
+}
+
+#[test]
+fn plant_link_loss_stops_commanding() {
+    let mut v = Vehicle::new(ParamTable::new(), ORIGIN);
+    let mut sim = Sim {
+        p: Params::nominal(),
+        x: State12::zeros(),
+        t_s: 0.0,
+    };
+    let mut notes = vec![];
+    run_until(&mut v, &mut sim, 0.2, &mut notes, |_, _| false);
+    v.request(Request::Arm).unwrap();
+    v.request(Request::Takeoff { rel_alt_m: None }).unwrap();
+    run_until(&mut v, &mut sim, 5.0, &mut notes, |_, _| false);
+    v.set_plant_alive(false);
+    assert!(!v.armed());
+    assert_eq!(v.actuators(), quad_model::Input4::zeros());
+    assert!(
+        v.take_notes()
+            .iter()
+            .any(|n| matches!(n, Note::Text { severity: 2, .. })),
+        "critical STATUSTEXT"
+    );
+    assert!(
+        v.request(Request::Arm).is_err(),
+        "pre-arm fails without the plant"
+    );
+}
+
+#[test]
+fn weight_change_in_flight_rebuilds_off_the_loop_and_keeps_flying() {
+    let mut v = Vehicle::new(ParamTable::new(), ORIGIN);
+    let mut sim = Sim {
+        p: Params::nominal(),
+        x: State12::zeros(),
+        t_s: 0.0,
+    };
+    let mut notes = vec![];
+    run_until(&mut v, &mut sim, 0.2, &mut notes, |_, _| false);
+    v.request(Request::Arm).unwrap();
+    v.request(Request::Takeoff {
+        rel_alt_m: Some(2.0),
+    })
+    .unwrap();
+    assert!(run_until(&mut v, &mut sim, 40.0, &mut notes, |v, _| v
+        .state()
+        == State::Hold));
+    v.params.set("MPC_RZ", 5.0, true).unwrap();
+    run_until(&mut v, &mut sim, 1.0, &mut notes, |_, _| false);
+    let cfg = v.take_rebuild_request().expect("a rebuild is requested");
+    assert!(v.take_rebuild_request().is_none(), "requested once");
+    assert_eq!(cfg.r[2], 5.0);
+    // The old controller flies while the new one is built.
+    run_until(&mut v, &mut sim, 2.0, &mut notes, |_, _| false);
+    assert!((sim.x[ix::Z] - 2.0).abs() < 0.3);
+    let built = autopilot::control::Cascade::new(&cfg);
+    v.install_cascade(cfg, built);
+    run_until(&mut v, &mut sim, 10.0, &mut notes, |_, _| false);
+    assert!((sim.x[ix::Z] - 2.0).abs() < 0.3, "z {}", sim.x[ix::Z]);
+    assert!(v
+        .take_notes()
+        .iter()
+        .chain(notes.iter())
+        .any(|n| matches!(n, Note::Text { text, .. } if text.contains("rebuilt"))));
+}
