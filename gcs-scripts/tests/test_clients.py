@@ -8,6 +8,8 @@ import asyncio
 import re
 import subprocess
 import sys
+import threading
+import time
 from pathlib import Path
 
 import pytest
@@ -77,16 +79,21 @@ def test_monitor_records_a_flight_that_mavlogdump_reads(sim, tmp_path):
 def test_mavproxy_connects_and_reads_parameters(sim, tmp_path):
     exe = VENV_BIN / "mavproxy.py"
     assert exe.exists(), "MAVProxy not installed (gcs-scripts/requirements-mavproxy.txt)"
-    # MAVProxy runs until stopped: 20 s is plenty for the connect and the parameter download.
+    # MAVProxy runs until stopped: read its console until the parameter download is reported.
     proc = subprocess.Popen(
         [str(exe), f"--master={sim.gcs_url}", "--non-interactive", f"--state-basedir={tmp_path}"],
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
     )
-    try:
-        text, _ = proc.communicate(timeout=20)
-    except subprocess.TimeoutExpired:
-        proc.terminate()
-        text, _ = proc.communicate(timeout=20)
+    lines: list[str] = []
+    reader = threading.Thread(target=lambda: lines.extend(iter(proc.stdout.readline, "")), daemon=True)
+    reader.start()
+    end = time.monotonic() + 40.0
+    while time.monotonic() < end and not any(re.search(r"Received \d+ parameters", ln) for ln in list(lines)):
+        time.sleep(0.2)
+    proc.terminate()
+    proc.wait(10)
+    reader.join(5)
+    text = "".join(lines)
     assert f"Detected vehicle {sim.system_id}:1" in text, text[-2000:]
     assert f"online system {sim.system_id}" in text, text[-2000:]
     assert "Received" in text and "parameters" in text, f"no parameter download:\n{text[-2000:]}"

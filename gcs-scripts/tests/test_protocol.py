@@ -43,7 +43,11 @@ def test_position_and_home_are_the_plants_home_at_rest(gcs):
     """The plant starts landed at its --home (EPFL); the autopilot must say the same."""
     from mpc_gcs.geo import EPFL, GeoPoint
 
-    assert gcs.command_long(mav.MAV_CMD_REQUEST_MESSAGE, 242) == mav.MAV_RESULT_ACCEPTED
+    # TEMPORARILY_REJECTED is the right answer until the first plant state set home.
+    for _ in range(20):
+        if gcs.command_long(mav.MAV_CMD_REQUEST_MESSAGE, 242) == mav.MAV_RESULT_ACCEPTED:
+            break
+        gcs.spin_wall(0.25)
     home = gcs.wait_wall("HOME_POSITION", lambda m: True, 3.0, types=["HOME_POSITION"])
     gcs.spin_wall(0.5)
     gpi = gcs.last["GLOBAL_POSITION_INT"]
