@@ -127,19 +127,23 @@ def letters_mission(
     speed_m_s: Optional[float] = None,
     acceptance_m: Optional[float] = None,
     end: str = "rtl",
+    max_speed_m_s: float = 0.6,
 ) -> Mission:
     """The "MPC" letters: take off at the first corner, fly the 15 corners, return (or land).
 
     Course scale (``scale=1``): 0.5 m grid, 3.5 m by 1 m, the altitude climbing along the path
     from the takeoff altitude to 1 m above it (the course's z = t/T ramp), at the course pace
-    (11.91 m in 40 s, 0.30 m/s). ``scale`` multiplies every length, the climb and the pace.
-    The same items as the launcher's built-in letters (``launcher/src/mission_file.rs``).
+    (11.91 m in 40 s, 0.30 m/s). ``scale`` multiplies every length, the climb and the pace,
+    the pace capped at ``max_speed_m_s``: measured with the linear cascade on the x10 letters,
+    0.6 m/s tracks within 0.36 m (RMS 0.16 m), 1 m/s within 1.8 m and the uncapped 2.98 m/s
+    only within 12 m (fly-through corners at 0.34 m/s^2 of available acceleration).
+    At scale 1 these are the launcher's built-in letters (``launcher/src/mission_file.rs``).
     """
     if not (scale > 0 and math.isfinite(scale)):
         raise ValueError(f"scale must be a positive number, got {scale}")
     acc = 0.05 * scale if acceptance_m is None else acceptance_m
     total = letters_length_m(scale)
-    speed = total / COURSE_DURATION_S if speed_m_s is None else speed_m_s
+    speed = min(total / COURSE_DURATION_S, max_speed_m_s) if speed_m_s is None else speed_m_s
 
     def at(i: int) -> GeoPoint:
         e, n = LETTER_CORNERS_M[i]
