@@ -9,7 +9,8 @@
 # unchanged) `.venv` from gcs-scripts/requirements.txt (+ requirements-mavproxy.txt) and `.venv-grpc` from
 # gcs-scripts/requirements-grpc.txt: mavsdk 4 took over the `mavsdk` import name, so the
 # classic API (mavsdk==3.17.4) used by unmodified old scripts lives in its own venv.
-# MPC_SITL_NO_BUILD=1 skips `cargo build`; MPC_SITL_BIN_DIR points at other binaries.
+# MPC_SITL_NO_BUILD=1 skips `cargo build`; MPC_SITL_BIN_DIR points at other binaries;
+# MPC_SITL_REQUIRE_BINARIES=0 lets flight tests skip (instead of fail) on unusable binaries.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 root=$(pwd)
@@ -50,6 +51,8 @@ if [ "${MPC_SITL_NO_BUILD:-0}" != 1 ]; then
 fi
 export MPC_SITL_BIN_DIR=${MPC_SITL_BIN_DIR:-$root/target/debug}
 export MPC_SITL_GRPC_PYTHON=$root/.venv-grpc/bin/python
+# We just built the binaries: a flight test must not turn into a skip because they lack the contract.
+export MPC_SITL_REQUIRE_BINARIES=${MPC_SITL_REQUIRE_BINARIES:-1}
 
 cd gcs-scripts
 exec "$root/.venv/bin/python" -m pytest "$@"
