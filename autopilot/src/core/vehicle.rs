@@ -940,7 +940,11 @@ impl Vehicle {
         } else {
             quad_model::trim_input(&quad_model::Params::nominal())
         };
-        self.stats.extra_mass_kg = out.extra_mass_kg;
+        // On the ground the observer sees the ground's reaction as a "disturbance": keep the
+        // last airborne estimate for telemetry.
+        if self.low_since.is_none() && self.state != State::Landed {
+            self.stats.extra_mass_kg = out.extra_mass_kg;
+        }
         self.stats.softened = out.softened;
         self.stats.active = 0;
     }
@@ -948,5 +952,20 @@ impl Vehicle {
     /// Record the solve time the shell measured.
     pub fn set_solve_time_us(&mut self, us: f64) {
         self.stats.solve_us = us;
+    }
+}
+
+#[cfg(test)]
+mod param_default_tests {
+    use super::*;
+
+    /// The parameter table's defaults are the tuned controller of `control::CascadeConfig::default`
+    /// (one tuning, not two that drift apart).
+    #[test]
+    fn default_parameters_build_the_tuned_cascade() {
+        assert_eq!(
+            Vehicle::cascade_config(&ParamTable::new()),
+            CascadeConfig::default()
+        );
     }
 }
