@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import os
+import socket
 import struct
 import time
 from dataclasses import dataclass
@@ -65,6 +66,13 @@ class Link:
         self.conn = mavutil.mavlink_connection(
             url, source_system=source_system, source_component=source_component, autoreconnect=True
         )
+        port = getattr(self.conn, "port", None)
+        if port is not None:
+            # Lockstep streams come in bursts far faster than real time: a deep buffer loses less.
+            try:
+                port.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 8 << 20)
+            except OSError:
+                pass
         # pymavlink's setup_logfile() is silently skipped on UDP links, so we write the
         # .tlog ourselves: 8-byte big-endian Unix time in us, then the raw frame.
         self.tlog = open(tlog, "wb") if tlog else None

@@ -38,6 +38,7 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--list-params", action="store_true", help="download and print every parameter first")
     p.add_argument("--from-tlog", type=Path, help="do not connect: make CSV and PNG from this recording")
     p.add_argument("--no-plot", action="store_true", help="CSV only")
+    p.add_argument("--mission", help="draw this mission's path (name or .plan/.waypoints) under the flown one")
     return p.parse_args(argv)
 
 
@@ -111,8 +112,9 @@ def record(args) -> tuple[Path, bool]:
         while time.monotonic() < wall_end:
             link.recv(0.2)
             armed = link.armed()
-            if armed:
-                was_armed = True
+            gp = link.last.get("GLOBAL_POSITION_INT")
+            if armed or (gp is not None and gp.relative_alt > 300):
+                was_armed = True  # (an armed heartbeat may be lost in a lockstep burst)
             elif was_armed and args.until_disarmed:
                 flight_done = True
                 break
@@ -185,23 +187,21 @@ def write_csv(series: dict[str, list], out: Path) -> list[Path]:
     return written
 
 
-def plot(series: dict[str, list], png: Path) -> Path:
+def plot(series: dict[str, list], png: Path, reference=None) -> Path:
+    """``reference``: (east, north) points drawn under the flown path."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from .missions import LETTER_CORNERS_M
 
     fig, ax = plt.subplots(2, 3, figsize=(15, 8))
     pos = series.get("position", [])
     if pos:
         t = [r[0] for r in pos]
         ax[0, 0].plot([r[1] for r in pos], [r[2] for r in pos], lw=1.2, label="flown (LOCAL_POSITION_NED)")
-        xs = [max(r[1] for r in pos), -min(r[1] for r in pos)]
-        if max(abs(v) for v in xs) < 6:  # course scale: show the letters for reference
-            ax[0, 0].plot([c[0] for c in LETTER_CORNERS_M], [c[1] for c in LETTER_CORNERS_M], "k--", lw=0.8, label="letters")
         ax[0, 1].plot(t, [r[3] for r in pos])
+    if reference:
+        ax[0, 0].plot([c[0] for c in reference], [c[1] for c in reference], "k--", lw=0.8, label="mission")
     ax[0, 0].set(title="path", xlabel="east, m", ylabel="north, m")
     ax[0, 0].axis("equal")
     if ax[0, 0].lines:
@@ -245,7 +245,7 @@ def plot(series: dict[str, list], png: Path) -> Path:
     return png
 
 
-def summarise(tlog: Path, out: Path, do_plot: bool = True) -> int:
+def summarise(tlog: Path, out: Path, do_plot: bool = True, mission: str | None = None) -> int:
     series = load_tlog(tlog)
     n = len(series.get("_count", []))
     print(f"{tlog}: {n} messages from the autopilot")
@@ -255,7 +255,12 @@ def summarise(tlog: Path, out: Path, do_plot: bool = True) -> int:
     for p in write_csv(series, out):
         print(f"wrote {p}")
     if do_plot:
-        print(f"wrote {plot(series, out / 'flight.png')}")
+        ref = None
+        if mission:
+            from .missions import load
+
+            ref = [(e, n) for e, n, _ in load(mission).local_path_m()]
+        print(f"wrote {plot(series, out / 'flight.png', ref)}")
     return 0
 
 
@@ -263,9 +268,9 @@ def main(argv=None) -> int:
     args = parse_args(argv)
     if args.from_tlog:
         args.out.mkdir(parents=True, exist_ok=True)
-        return summarise(args.from_tlog, args.out, not args.no_plot)
+        return summarise(args.from_tlog, args.out, not args.no_plot, args.mission)
     tlog, ok = record(args)
-    rc = summarise(tlog, args.out, not args.no_plot) if tlog.exists() and tlog.stat().st_size else 1
+    rc = summarise(tlog, args.out, not args.no_plot, args.mission) if tlog.exists() and tlog.stat().st_size else 1
     if not ok:
         print("FAILED: the flight did not end (no disarm after arming)" if args.until_disarmed else "FAILED", file=sys.stderr)
         return 1
