@@ -61,16 +61,18 @@ class Link:
         wall_cap_factor: float = 4.0,
         wall_cap_min_s: float = 30.0,
         min_wall_s: float = 3.0,
+        rcvbuf_bytes: Optional[int] = None,
     ):
         self.url = url
         self.conn = mavutil.mavlink_connection(
             url, source_system=source_system, source_component=source_component, autoreconnect=True
         )
         port = getattr(self.conn, "port", None)
-        if port is not None:
-            # Lockstep streams come in bursts far faster than real time: a deep buffer loses less.
+        if port is not None and rcvbuf_bytes:
+            # A recorder wants a deep buffer (lockstep streams burst far faster than real time);
+            # request/reply users do not: a backlog delays every reply behind it.
             try:
-                port.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 8 << 20)
+                port.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, rcvbuf_bytes)
             except OSError:
                 pass
         # pymavlink's setup_logfile() is silently skipped on UDP links, so we write the

@@ -94,7 +94,7 @@ def record(args) -> tuple[Path, bool]:
     args.out.mkdir(parents=True, exist_ok=True)
     tlog = args.tlog or args.out / "flight.tlog"
     status = Status()
-    link = Link(args.url, tlog=str(tlog), on_message=lambda m: status.feed(link, m))
+    link = Link(args.url, tlog=str(tlog), on_message=lambda m: status.feed(link, m), rcvbuf_bytes=8 << 20)
     print(f"listening on {args.url}, recording to {tlog}", flush=True)
     was_armed = False
     flight_done = False

@@ -79,7 +79,8 @@ def test_monitor_records_a_flight_that_mavlogdump_reads(make_sim, tmp_path):
     assert len(alts) > 10
 
 
-def test_mavproxy_connects_and_reads_parameters(sim, tmp_path):
+def test_mavproxy_connects_and_reads_parameters(make_sim, tmp_path):
+    sim = make_sim(realtime=True, speed=1.0)  # a console ground station, as people use it
     exe = VENV_BIN / "mavproxy.py"
     assert exe.exists(), "MAVProxy not installed (gcs-scripts/requirements-mavproxy.txt)"
     # MAVProxy runs until stopped: read its console until the parameter download is reported.
@@ -102,8 +103,10 @@ def test_mavproxy_connects_and_reads_parameters(sim, tmp_path):
     assert "Received" in text and "parameters" in text, f"no parameter download:\n{text[-2000:]}"
 
 
-def test_payload_is_absorbed_altitude_and_mass_estimate(sim):
-    """Scenario S4 with the payload script: 1.1 kg during a 2 m hover, judged on the truth."""
+def test_payload_is_absorbed_altitude_and_mass_estimate(make_sim):
+    """Scenario S4 with the payload script: 1.1 kg during a 2 m hover, judged on the truth.
+    Real time x4: the script is a pymavlink client (see test_protocol's fixture)."""
+    sim = make_sim(realtime=True, speed=4.0)
     r = subprocess.run(
         [sys.executable, str(SCRIPTS / "payload.py"), "--url", sim.gcs_url, "--sim-control", sim.sim_control_url,
          "--kg", "1.1", "--takeoff-alt", "2.0", "--watch", "40", "--check", "--land", "--timeout", "280"],

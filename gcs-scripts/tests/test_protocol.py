@@ -19,6 +19,13 @@ STREAMS = [
 
 
 @pytest.fixture
+def sim(make_sim):
+    """Real time x2: nothing here flies, and in fast lockstep the vehicle-time streams arrive
+    faster than pure-Python pymavlink parses them, so replies queue behind a backlog."""
+    return make_sim(realtime=True, speed=2.0)
+
+
+@pytest.fixture
 def gcs(sim):
     link = Link(sim.gcs_url)
     link.wait_heartbeat(30.0)
