@@ -130,8 +130,8 @@ def test_unknown_command_is_unsupported(gcs):
     # MAV_CMD_DO_SET_CAM_TRIGG_DIST (206) and an id no dialect defines.
     assert gcs.command_long(206, 1.0) == mav.MAV_RESULT_UNSUPPORTED
     assert gcs.command_long(31999) == mav.MAV_RESULT_UNSUPPORTED
-    # Still alive and answering.
-    assert gcs.command_long(mav.MAV_CMD_REQUEST_MESSAGE, 242) == mav.MAV_RESULT_ACCEPTED
+    # Still alive and answering (AUTOPILOT_VERSION needs no plant state, unlike HOME).
+    assert gcs.command_long(mav.MAV_CMD_REQUEST_MESSAGE, 148) == mav.MAV_RESULT_ACCEPTED
 
 
 def test_commands_to_component_zero_are_accepted(gcs):
