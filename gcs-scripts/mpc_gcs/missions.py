@@ -127,17 +127,16 @@ def letters_mission(
     speed_m_s: Optional[float] = None,
     acceptance_m: Optional[float] = None,
     end: str = "rtl",
-    max_speed_m_s: float = 0.6,
+    max_speed_m_s: float = math.inf,
 ) -> Mission:
     """The "MPC" letters: take off at the first corner, fly the 15 corners, return (or land).
 
     Course scale (``scale=1``): 0.5 m grid, 3.5 m by 1 m, the altitude climbing along the path
     from the takeoff altitude to 1 m above it (the course's z = t/T ramp), at the course pace
-    (11.91 m in 40 s, 0.30 m/s). ``scale`` multiplies every length, the climb and the pace,
-    the pace capped at ``max_speed_m_s``: measured with the linear cascade on the x10 letters,
-    0.6 m/s tracks within 0.36 m (RMS 0.16 m), 1 m/s within 1.8 m and the uncapped 2.98 m/s
-    only within 12 m (fly-through corners at 0.34 m/s^2 of available acceleration).
-    At scale 1 these are the launcher's built-in letters (``launcher/src/mission_file.rs``).
+    (11.91 m in 40 s, 0.30 m/s). ``scale`` multiplies every length, the climb and the pace
+    (optionally capped at ``max_speed_m_s``). These are the launcher's built-in letters
+    (``launcher/src/mission_file.rs``) at any scale. Measured in lockstep, x10 at 2.98 m/s:
+    cross-track RMS 0.013 m, max 0.094 m, max tilt 8.3 degrees.
     """
     if not (scale > 0 and math.isfinite(scale)):
         raise ValueError(f"scale must be a positive number, got {scale}")

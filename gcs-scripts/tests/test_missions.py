@@ -42,10 +42,7 @@ def test_letters_mission_flies_the_corners_climbing_one_metre_per_scale(scale):
     assert alts[0] == pytest.approx(takeoff) and alts[-1] == pytest.approx(takeoff + 1.0 * scale)
     assert all(it.param2 == pytest.approx(0.05 * scale) for it in wps), "acceptance radius scales"
     speed = [it for it in m.items if it.command == M.DO_CHANGE_SPEED][0].param2
-    if scale == 1.0:
-        assert M.letters_length_m(scale) / speed == pytest.approx(M.COURSE_DURATION_S), "course pace: 40 s"
-    else:
-        assert speed == pytest.approx(0.6), "the scaled letters' pace is capped where tracking stays good"
+    assert M.letters_length_m(scale) / speed == pytest.approx(M.COURSE_DURATION_S), "course pace: 40 s"
 
 
 def test_shipped_files_are_what_the_generator_writes(tmp_path):
