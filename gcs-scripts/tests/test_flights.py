@@ -70,12 +70,15 @@ def test_square_mission_with_rtl_stays_in_its_corridor(sim):
     corners = [(0.0, 0.0)] + [p[:2] for p in mission.local_path_m()[1:]] + [(0.0, 0.0)]
     air = truth.airborne_rows()
     worst = max(T.cross_track_m(p, corners) for p in truth.xy(air))
-    assert worst < 1.5, f"left the square's corridor by {worst:.2f} m"
+    assert worst < 0.5, f"left the square's corridor by {worst:.2f} m"
     misses = T.corner_miss_m(truth.xy(air), corners[1:4])
     assert max(misses) < 0.3, f"corner misses {['%.2f' % m for m in misses]} m (acceptance 0.5 m)"
-    # Away from home the square is flown at 2.5 m: no sag towards the ground on the legs.
-    away = [truth["z"][i] for i in air if math.hypot(truth["x"][i], truth["y"][i]) > 1.0]
-    assert min(away) > 2.0, f"sagged to {min(away):.2f} m on the square's legs (flown at 2.5 m)"
+    # From corner 1 to corner 3 the square is flown at 2.5 m: no sag towards the ground.
+    xy = truth.xy()
+    c1 = next(i for i in air if math.dist(xy[i], corners[1]) < 0.5)
+    c3 = next(i for i in range(c1, len(xy)) if math.dist(xy[i], corners[3]) < 0.5)
+    legs = [truth["z"][i] for i in range(c1, c3 + 1)]
+    assert min(legs) > 2.3, f"sagged to {min(legs):.2f} m between the corners (flown at 2.5 m)"
     assert math.dist(truth.xy()[-1], (0.0, 0.0)) < 1.0, "RTL did not bring it home"
     assert truth["landed"][-1] == 1.0
 
@@ -101,7 +104,7 @@ def test_letters_mission_with_the_mavsdk4_script(sim, tmp_path):
     rms, worst = T.rms(xt), max(xt)
     misses = T.corner_miss_m(truth.xy(rows), corners)
     print(f"letters: rms cross-track {rms:.3f} m, max {worst:.3f} m, worst corner miss {max(misses):.3f} m")
-    assert rms < 0.10, f"RMS cross-track {rms:.3f} m"
-    assert worst < 0.30, f"max cross-track {worst:.3f} m"
-    assert max(misses) < 0.15, f"corner misses {['%.2f' % v for v in misses]}"
+    assert rms < 0.03, f"RMS cross-track {rms:.3f} m"
+    assert worst < 0.08, f"max cross-track {worst:.3f} m"
+    assert max(misses) < 0.06, f"corner misses {['%.2f' % v for v in misses]}"
     assert truth.max_tilt_rad() < math.radians(10.0)
