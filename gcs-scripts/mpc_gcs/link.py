@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import os
+import socket
 import struct
 import time
 from dataclasses import dataclass
@@ -60,11 +61,20 @@ class Link:
         wall_cap_factor: float = 4.0,
         wall_cap_min_s: float = 30.0,
         min_wall_s: float = 3.0,
+        rcvbuf_bytes: Optional[int] = None,
     ):
         self.url = url
         self.conn = mavutil.mavlink_connection(
             url, source_system=source_system, source_component=source_component, autoreconnect=True
         )
+        port = getattr(self.conn, "port", None)
+        if port is not None and rcvbuf_bytes:
+            # A recorder wants a deep buffer (lockstep streams burst far faster than real time);
+            # request/reply users do not: a backlog delays every reply behind it.
+            try:
+                port.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, rcvbuf_bytes)
+            except OSError:
+                pass
         # pymavlink's setup_logfile() is silently skipped on UDP links, so we write the
         # .tlog ourselves: 8-byte big-endian Unix time in us, then the raw frame.
         self.tlog = open(tlog, "wb") if tlog else None
@@ -161,6 +171,12 @@ class Link:
         """Receive (and record) for ``vehicle_s`` of vehicle time."""
         t_end = self.vehicle_time_s + vehicle_s
         self.wait(f"{vehicle_s:.1f} s of vehicle time", lambda m: self.vehicle_time_s >= t_end, vehicle_s + 1.0)
+
+    def spin_wall(self, wall_s: float) -> None:
+        """Receive (and record) for ``wall_s`` of wall time: stream rates are wall-clock."""
+        end = time.monotonic() + wall_s
+        while time.monotonic() < end:
+            self.recv(0.05)
 
     def wait_heartbeat(self, timeout_s: float = 30.0):
         """The autopilot's heartbeat (component 1, not a GCS); locks the target system."""

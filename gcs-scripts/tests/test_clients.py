@@ -5,8 +5,11 @@ and two vehicles at once (S6)."""
 from __future__ import annotations
 
 import asyncio
+import re
 import subprocess
 import sys
+import threading
+import time
 from pathlib import Path
 
 import pytest
@@ -40,7 +43,10 @@ def test_classic_grpc_script_flies_the_square_unmodified(sim, runner):
     assert max(truth["z"]) > 2.0 and truth["landed"][-1] == 1.0
 
 
-def test_monitor_records_a_flight_that_mavlogdump_reads(sim, tmp_path):
+def test_monitor_records_a_flight_that_mavlogdump_reads(make_sim, tmp_path):
+    """Live monitoring is a real-time use: in fast lockstep the streams outrun pure-Python
+    parsing and the kernel drops most datagrams, so this flight runs at 4x real time."""
+    sim = make_sim(realtime=True, speed=4.0)
     out = tmp_path / "mon"
     mon = subprocess.Popen(
         [sys.executable, str(SCRIPTS / "monitor.py"), "--url", sim.gcs_url, "--out", str(out),
@@ -73,43 +79,54 @@ def test_monitor_records_a_flight_that_mavlogdump_reads(sim, tmp_path):
     assert len(alts) > 10
 
 
-def test_mavproxy_connects_and_reads_parameters(sim, tmp_path):
+def test_mavproxy_connects_and_reads_parameters(make_sim, tmp_path):
+    sim = make_sim(realtime=True, speed=1.0)  # a console ground station, as people use it
     exe = VENV_BIN / "mavproxy.py"
     assert exe.exists(), "MAVProxy not installed (gcs-scripts/requirements-mavproxy.txt)"
-    # MAVProxy runs until stopped: 20 s is plenty for the connect and the parameter download.
+    # MAVProxy runs until stopped: read its console until the parameter download is reported.
     proc = subprocess.Popen(
         [str(exe), f"--master={sim.gcs_url}", "--non-interactive", f"--state-basedir={tmp_path}"],
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
     )
-    try:
-        text, _ = proc.communicate(timeout=20)
-    except subprocess.TimeoutExpired:
-        proc.terminate()
-        text, _ = proc.communicate(timeout=20)
+    lines: list[str] = []
+    reader = threading.Thread(target=lambda: lines.extend(iter(proc.stdout.readline, "")), daemon=True)
+    reader.start()
+    end = time.monotonic() + 40.0
+    while time.monotonic() < end and not any(re.search(r"Received \d+ parameters", ln) for ln in list(lines)):
+        time.sleep(0.2)
+    proc.terminate()
+    proc.wait(10)
+    reader.join(5)
+    text = "".join(lines)
     assert f"Detected vehicle {sim.system_id}:1" in text, text[-2000:]
     assert f"online system {sim.system_id}" in text, text[-2000:]
     assert "Received" in text and "parameters" in text, f"no parameter download:\n{text[-2000:]}"
 
 
-def test_payload_is_absorbed_altitude_and_mass_estimate(sim):
-    """Scenario S4 with the payload script: 1.1 kg during a hover."""
+def test_payload_is_absorbed_altitude_and_mass_estimate(make_sim):
+    """Scenario S4 with the payload script: 1.1 kg during a 2 m hover, judged on the truth.
+    Real time x4: the script is a pymavlink client (see test_protocol's fixture)."""
+    sim = make_sim(realtime=True, speed=4.0)
     r = subprocess.run(
         [sys.executable, str(SCRIPTS / "payload.py"), "--url", sim.gcs_url, "--sim-control", sim.sim_control_url,
          "--kg", "1.1", "--takeoff-alt", "2.0", "--watch", "40", "--check", "--land", "--timeout", "280"],
         capture_output=True, text=True, timeout=300,
     )
     assert r.returncode == 0, f"payload.py:\n{r.stdout[-3000:]}\n{r.stderr[-2000:]}"
-    assert "result:" in r.stdout
+    est = re.search(r"mass estimate ([\d.]+) kg for 1.100 kg", r.stdout)
+    assert est, r.stdout[-2000:]
+    assert abs(float(est.group(1)) - 1.1) <= 0.05 * 1.1, f"mass estimate {est.group(1)} kg for 1.1 kg"
     sim.stop()
     truth = T.load(sim.truth_log)
     on = [i for i, m in enumerate(truth["extra_mass_kg"]) if m > 1.0]
     assert on, "the plant never carried the payload"
-    t_on = truth["t_s"][on[0]]
-    t_off = truth["t_s"][on[-1]]
-    tail = truth.rows_between(t_off - 3.0, t_off)
-    err = max(abs(truth["z"][i] - 2.0) for i in tail)
-    assert err < 0.02, f"true altitude {err * 100:.1f} cm off 2.0 m at the end of the payload phase"
+    t_on, t_off = truth["t_s"][on[0]], truth["t_s"][on[-1]]
     assert t_off - t_on > 30.0
+    sag = 2.0 - min(truth["z"][i] for i in truth.rows_between(t_on, t_on + 10.0))
+    assert sag > 0.01, f"a 1.1 kg payload on an 8 kg vehicle should show (sag {sag * 100:.1f} cm)"
+    late = truth.rows_between(t_on + 15.0, t_off)
+    err = max(abs(truth["z"][i] - 2.0) for i in late)
+    assert err < 0.02, f"altitude {err * 100:.1f} cm off 2.0 m from 15 s after the payload on (sag was {sag * 100:.1f} cm)"
 
 
 def test_two_vehicles_fly_at_once(make_sim):

@@ -19,6 +19,13 @@ STREAMS = [
 
 
 @pytest.fixture
+def sim(make_sim):
+    """Real time x2: nothing here flies, and in fast lockstep the vehicle-time streams arrive
+    faster than pure-Python pymavlink parses them, so replies queue behind a backlog."""
+    return make_sim(realtime=True, speed=2.0)
+
+
+@pytest.fixture
 def gcs(sim):
     link = Link(sim.gcs_url)
     link.wait_heartbeat(30.0)
@@ -31,12 +38,32 @@ def test_a_quadrotor_heartbeat_and_every_stream(gcs, sim):
     assert (hb.type, hb.autopilot) == (mav.MAV_TYPE_QUADROTOR, mav.MAV_AUTOPILOT_PX4)
     assert hb.base_mode & mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
     assert hb.get_srcSystem() == sim.system_id and hb.get_srcComponent() == 1
-    gcs.spin(3.0)
+    gcs.spin_wall(3.0)  # stream rates are wall-clock (0.5 Hz for the slowest)
     missing = [s for s in STREAMS if s not in gcs.last]
     assert not missing, f"not streamed on the GCS link: {missing}"
     t0 = gcs.last["ATTITUDE_QUATERNION"].time_boot_ms
-    gcs.spin(1.0)
+    gcs.spin_wall(0.5)
     assert gcs.last["ATTITUDE_QUATERNION"].time_boot_ms > t0, "time_boot_ms does not advance"
+
+
+def test_position_and_home_are_the_plants_home_at_rest(gcs):
+    """The plant starts landed at its --home (EPFL); the autopilot must say the same."""
+    from mpc_gcs.geo import EPFL, GeoPoint
+
+    # TEMPORARILY_REJECTED is the right answer until the first plant state set home.
+    for _ in range(20):
+        if gcs.command_long(mav.MAV_CMD_REQUEST_MESSAGE, 242) == mav.MAV_RESULT_ACCEPTED:
+            break
+        gcs.spin_wall(0.25)
+    home = gcs.wait_wall("HOME_POSITION", lambda m: True, 3.0, types=["HOME_POSITION"])
+    gcs.spin_wall(0.5)
+    gpi = gcs.last["GLOBAL_POSITION_INT"]
+    for what, lat, lon, alt in (
+        ("HOME_POSITION", home.latitude, home.longitude, home.altitude),
+        ("GLOBAL_POSITION_INT", gpi.lat, gpi.lon, gpi.alt),
+    ):
+        e, n, u = GeoPoint(lat * 1e-7, lon * 1e-7, alt * 1e-3).to_local_enu(EPFL)
+        assert max(abs(e), abs(n), abs(u)) < 0.05, f"{what} is ({e:.1f}, {n:.1f}, {u:.1f}) m ENU from the plant's home"
 
 
 def test_mission_upload_download_round_trip(gcs):
@@ -89,7 +116,7 @@ def test_a_bad_waypoint_is_refused_and_the_stored_mission_kept(gcs):
     bad[2] = replace(bad[2], x=95.0)  # latitude beyond the pole
     ack = gcs.mission_upload(bad)
     assert ack != mav.MAV_MISSION_ACCEPTED, "an out-of-range latitude was accepted"
-    gcs.spin(0.5)
+    gcs.spin_wall(0.5)
     assert len(gcs.statustexts) > n_text, "no STATUSTEXT saying why"
     nan_alt = list(good)
     nan_alt[1] = replace(nan_alt[1], z=math.nan)
@@ -103,8 +130,8 @@ def test_unknown_command_is_unsupported(gcs):
     # MAV_CMD_DO_SET_CAM_TRIGG_DIST (206) and an id no dialect defines.
     assert gcs.command_long(206, 1.0) == mav.MAV_RESULT_UNSUPPORTED
     assert gcs.command_long(31999) == mav.MAV_RESULT_UNSUPPORTED
-    # Still alive and answering.
-    assert gcs.command_long(mav.MAV_CMD_REQUEST_MESSAGE, 242) == mav.MAV_RESULT_ACCEPTED
+    # Still alive and answering (AUTOPILOT_VERSION needs no plant state, unlike HOME).
+    assert gcs.command_long(mav.MAV_CMD_REQUEST_MESSAGE, 148) == mav.MAV_RESULT_ACCEPTED
 
 
 def test_commands_to_component_zero_are_accepted(gcs):
