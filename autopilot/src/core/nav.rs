@@ -56,6 +56,7 @@ pub fn stop_at(cfg: &NavConfig, pos: Vector3<f64>, yaw: Option<f64>) -> Target {
         yaw_rad: yaw,
         pass_radius_m: None,
         limits: cfg.limits,
+        follow_leg: false,
     }
 }
 
@@ -68,6 +69,7 @@ pub fn land_target(cfg: &NavConfig, xy: Vector3<f64>, ground_z: f64, yaw: Option
         yaw_rad: yaw,
         pass_radius_m: None,
         limits,
+        follow_leg: false,
     }
 }
 

@@ -47,6 +47,9 @@ pub struct Target {
     pub pass_radius_m: Option<f64>,
     /// Speed limits for the leg towards it.
     pub limits: Limits,
+    /// Fly the straight leg from where the reference is (mission waypoints); otherwise chase the
+    /// point with per-axis limits (takeoff, hold, land, return).
+    pub follow_leg: bool,
 }
 
 /// Speed at which a vehicle accelerating at `accel_m_s2` turns from `dir_in` onto `leg_out`
@@ -122,13 +125,12 @@ impl Planner {
             return 0;
         };
         let next = targets.get(1).filter(|_| t.pass_radius_m.is_some());
-        match next {
-            // Along a path: follow the legs exactly.
-            Some(n) => usize::from(self.follow(t, Some(n), dt_s)),
-            None => {
-                self.chase(t, false, dt_s);
-                0
-            }
+        if next.is_some() || t.follow_leg {
+            // Along a mission's legs: follow them exactly.
+            usize::from(self.follow(t, next, dt_s) && next.is_some())
+        } else {
+            self.chase(t, false, dt_s);
+            0
         }
     }
 
@@ -276,6 +278,7 @@ mod tests {
             yaw_rad: None,
             pass_radius_m: pass,
             limits: Limits::default(),
+            follow_leg: false,
         }
     }
 

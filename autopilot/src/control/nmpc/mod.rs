@@ -89,7 +89,7 @@ impl Default for NmpcConfig {
         q[quad_model::ix::Z] = 10000.0;
         Self {
             ts_s: 0.1,
-            horizon: 50,
+            horizon: 20,
             substeps: 1,
             q_diag: q,
             r: 1.0,

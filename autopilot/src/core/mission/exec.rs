@@ -189,6 +189,7 @@ impl MissionExec {
                     };
                     let mut t = stop_at(cfg, p, yaw.or(self.yaw_rad));
                     t.pass_radius_m = through;
+                    t.follow_leg = true;
                     out.push(t);
                     if through.is_none() {
                         break;
@@ -395,6 +396,7 @@ impl MissionExec {
                         yaw_rad: self.yaw_rad,
                         pass_radius_m: if ahead.is_empty() { None } else { Some(radius) },
                         limits: cfg_now.limits,
+                        follow_leg: true,
                     };
                     // The path from here on, minus the points the reference already passed.
                     let skip = self.ref_passes.min(ahead.len());
