@@ -1,31 +1,19 @@
-//! The MPC of one subsystem: a condensed QP over the whole horizon, built once, re-solved with
-//! new vectors each step, with the exact unconstrained shortcut in front of it.
+//! The MPC of one subsystem: a sparse QP over the whole horizon, built once, re-solved with new
+//! vectors each step, with the exact unconstrained shortcut in front of it.
 //!
 //! Delta formulation (seed section 3.2) around the reference trajectory `(xr_k, wr_k)` of
-//! [`super::target`]: `Δx_k = x_k - xr_k`, `Δw_k = w_k - wr_k`, with the delta dynamics
-//! `Δx_{k+1} = A Δx_k + B Δw_k + e_k`, `e_k = A xr_k + B (wr_k + d) - xr_{k+1}` (zero for a steady
-//! reference). Cost `Σ_{k<N} |Δx_k|²_Q + R Δw_k² + |Δx_N|²_P + ρ Σ s + ε Σ s²` with P the DARE
-//! solution. Constraints: the input box shifted by `wr_k` (hard: always satisfiable),
-//! `|tilt_k| <= 0.035 + s_k` shifted by the reference tilt at nodes 1..=N (x and y only) and the
-//! terminal set `H Δx_N <= h + s_T`. The L1 weight ρ exceeds the multipliers met in practice, so
-//! the slacks stay zero whenever the hard problem is feasible (exact penalty); a nonzero slack is
-//! counted as a softening. Working in deltas also keeps the objective at the size of the tracking
-//! cost, so clarabel's relative gap tolerance means what it says.
-//!
-//! Condensed, around the unconstrained optimum: the states are eliminated with
-//! `Δx_k = f_k + Γ_k Δw` (free response `f`, fixed `Γ_k` whose column j is `A^{k-1-j} B`, j < k),
-//! and the moves are written `Δw = Δw* + v` with `Δw*` the unconstrained optimum that the
-//! shortcut's Riccati sweep computes anyway (O(N n²)). Then the cost is `½ vᵀ H v + const` with
-//! the fixed `H = 2 (R I + Σ_{k<N} Γ_kᵀ Q Γ_k + Γ_Nᵀ P Γ_N)` and q zero for the moves, and every
-//! constraint is offset by the unconstrained trajectory `(Δw*, Δx*)`. Decision vector
-//! `z = [v_0 .. v_{N-1}, s_1 .. s_N, s_T]` (N counts input moves): 101 variables for x and y
-//! instead of the sparse form's 305 with 204 equality rows. Each step rewrites b only. Centring
-//! on the unconstrained optimum matters for accuracy as much as for speed: clarabel has no
-//! constant term, and the plain condensed objective `½ Δwᵀ H Δw + qᵀ Δw` is the cost less the
-//! free response's (up to 1e6 from a tilted start), which makes the relative gap tolerance
-//! loose; `½ vᵀ H v` is the constrained cost less the unconstrained one, never larger than the
-//! tracking cost itself. The sparse formulation survives as the test reference
-//! (`subsystem_sparse_ref.rs`).
+//! [`super::target`]: `Δx_k = x_k - xr_k`, `Δw_k = w_k - wr_k`. Decision vector
+//! `z = [Δx_0 .. Δx_N, Δw_0 .. Δw_{N-1}, s_1 .. s_N, s_T]`: N+1 state nodes, N input moves
+//! (N counts input moves), one tilt slack per predicted node (x and y only) and one slack for the
+//! terminal set. Cost `Σ_{k<N} |Δx_k|²_Q + R Δw_k² + |Δx_N|²_P + ρ Σ s + ε Σ s²` with P the DARE
+//! solution, so P, A and q never change; each step rewrites b only:
+//! `Δx_0 = x̂ - xr_0`, `Δx_{k+1} = A Δx_k + B Δw_k + e_k` with `e_k = A xr_k + B (wr_k + d) - xr_{k+1}`
+//! (zero for a steady reference), the input box shifted by `wr_k` (hard: always satisfiable),
+//! `|tilt_k| <= 0.035 + s_k` shifted by the reference tilt (k >= 1) and the terminal set
+//! `H Δx_N <= h + s_T`. The L1 weight ρ exceeds the multipliers met in practice, so the slacks
+//! stay zero whenever the hard problem is feasible (exact penalty); a nonzero slack is counted as
+//! a softening. Working in deltas also keeps the objective at the size of the tracking cost, so
+//! clarabel's relative gap tolerance means what it says.
 
 use super::invariant::{lqr_constraint_set, maximal_invariant_set, InvariantSet};
 use super::lqr::dare;
@@ -114,20 +102,28 @@ pub struct SubsystemMpc {
     ff: Vec<f64>,
     xpred: Vec<f64>,
     tmp: Vec<f64>,
-    /// Unconstrained optimal moves `Δw_k` (the QP's moves are relative to them).
-    du: Vec<f64>,
     /// When false the QP is always solved (for tests and the benchmark of the QP alone).
     pub shortcut_enabled: bool,
 }
 
 #[derive(Clone, Copy, Debug)]
 struct Layout {
+    n: usize,
     horizon: usize,
+    u0: usize,
     s0: usize,
     st: usize,
     n_vars: usize,
+    n_eq: usize,
+    row_u: usize,
     row_tilt: usize,
     row_term: usize,
+}
+
+impl Layout {
+    fn x(&self, k: usize, i: usize) -> usize {
+        k * self.n + i
+    }
 }
 
 impl SubsystemMpc {
@@ -162,11 +158,11 @@ impl SubsystemMpc {
         let targets = TargetMap::new(axis, &ad, &bd, &sub.a, setup.ts_s)
             .ok_or_else(|| ControlError::Config(format!("{axis:?}: no steady-state target")))?;
         let tilt = axis.state_bounds().first().copied();
-        let layout = layout(setup.horizon, tilt.is_some());
-        let gammas = input_responses(&ad, &bd, setup.horizon);
+        let layout = layout(n, setup.horizon, tilt.is_some());
         let (p_upper, a_trip, q_vec, b_vec) = build_qp(
             &layout,
-            &gammas,
+            &ad,
+            &bd,
             &setup.q_diag,
             setup.r,
             &sol.p,
@@ -180,7 +176,7 @@ impl SubsystemMpc {
             &q_vec,
             &a_trip,
             &b_vec,
-            0,
+            layout.n_eq,
             loop_settings(setup.time_limit_s),
         )
         .map_err(|e| ControlError::Qp(axis, e))?;
@@ -210,7 +206,6 @@ impl SubsystemMpc {
             ff: vec![0.0; setup.horizon],
             xpred: vec![0.0; nodes * n],
             tmp: vec![0.0; n],
-            du: vec![0.0; setup.horizon],
             shortcut_enabled: true,
         })
     }
@@ -242,8 +237,7 @@ impl SubsystemMpc {
         self.targets.trajectory(r, d, &mut self.xr, &mut self.ur);
         self.reference_residuals(d);
         let n = self.n;
-        let unconstrained_ok = self.unconstrained(x0);
-        if self.shortcut_enabled && unconstrained_ok {
+        if self.shortcut_enabled && self.unconstrained(x0) {
             return SubsystemStep {
                 w: self.ur[0] + self.ff[0] - dot_diff(&self.k, x0, &self.xr[..n]),
                 path: StepPath::Shortcut,
@@ -251,7 +245,7 @@ impl SubsystemMpc {
                 iterations: 0,
             };
         }
-        self.fill_b();
+        self.fill_b(x0);
         let (lo, hi) = self.setup.axis.input_box();
         let outcome = match self.qp.solve(&self.q_vec, &self.b_vec) {
             Ok(o) => o,
@@ -264,7 +258,7 @@ impl SubsystemMpc {
                 .filter(|&i| z[i] > SLACK_ACTIVE)
                 .count() as u32;
             SubsystemStep {
-                w: (self.ur[0] + self.du[0] + z[0]).clamp(lo, hi),
+                w: (self.ur[0] + z[self.layout.u0]).clamp(lo, hi),
                 path: StepPath::Qp(outcome),
                 softened,
                 iterations,
@@ -326,13 +320,12 @@ impl SubsystemMpc {
         for ((p, x), r) in self.xpred[..n].iter_mut().zip(x0).zip(&self.xr[..n]) {
             *p = x - r;
         }
-        // the whole horizon even after a violation: the QP is posed around this trajectory
-        let mut ok = true;
         for k in 0..big_n {
             let du = self.ff[k] - dot(&self.k, &self.xpred[k * n..(k + 1) * n]);
-            self.du[k] = du;
             let w = du + self.ur[k];
-            ok &= (lo..=hi).contains(&w);
+            if w < lo || w > hi {
+                return false;
+            }
             for i in 0..n {
                 let ax: f64 = (0..n)
                     .map(|j| self.a[i * n + j] * self.xpred[k * n + j])
@@ -341,11 +334,13 @@ impl SubsystemMpc {
             }
             if let Some((ti, tlo, thi)) = self.tilt {
                 let t = self.xpred[(k + 1) * n + ti] + self.xr[(k + 1) * n + ti];
-                ok &= (tlo..=thi).contains(&t);
+                if t < tlo || t > thi {
+                    return false;
+                }
             }
         }
         let set = &self.terminal.set;
-        ok && (0..set.n_rows()).all(|r| {
+        (0..set.n_rows()).all(|r| {
             let v: f64 = (0..n)
                 .map(|j| set.h[(r, j)] * self.xpred[big_n * n + j])
                 .sum();
@@ -353,68 +348,61 @@ impl SubsystemMpc {
         })
     }
 
-    /// The per-step part of b, around the unconstrained trajectory `(du, xpred)` that
-    /// `unconstrained` left behind: the input box, tilt and terminal offsets less that trajectory
-    /// (q never changes: it is zero for the moves).
-    fn fill_b(&mut self) {
+    /// The per-step part of b: initial delta, reference residuals, constraints shifted by the
+    /// reference (the terminal rows are constant in delta coordinates; q never changes).
+    fn fill_b(&mut self, x0: &[f64]) {
         let l = self.layout;
-        let (n, big_n) = (self.n, l.horizon);
+        let n = self.n;
+        for ((b, x), r) in self.b_vec[..n].iter_mut().zip(x0).zip(&self.xr[..n]) {
+            *b = x - r;
+        }
+        self.b_vec[n..n + l.horizon * n].copy_from_slice(&self.resid);
         let (lo, hi) = self.setup.axis.input_box();
-        for k in 0..big_n {
-            let w = self.ur[k] + self.du[k];
-            self.b_vec[2 * k] = hi - w;
-            self.b_vec[2 * k + 1] = w - lo;
+        for k in 0..l.horizon {
+            self.b_vec[l.row_u + 2 * k] = hi - self.ur[k];
+            self.b_vec[l.row_u + 2 * k + 1] = self.ur[k] - lo;
         }
         if let Some((ti, tlo, thi)) = self.tilt {
-            for k in 0..big_n {
-                let t = self.xr[(k + 1) * n + ti] + self.xpred[(k + 1) * n + ti];
+            for k in 0..l.horizon {
+                let t = self.xr[(k + 1) * n + ti];
                 self.b_vec[l.row_tilt + 3 * k] = thi - t;
                 self.b_vec[l.row_tilt + 3 * k + 1] = t - tlo;
             }
         }
-        let set = &self.terminal.set;
-        let x_n = &self.xpred[big_n * n..];
-        for r in 0..set.n_rows() {
-            let hx: f64 = (0..n).map(|j| set.h[(r, j)] * x_n[j]).sum();
-            self.b_vec[l.row_term + r] = set.k[r] - hx;
-        }
     }
 }
 
-fn layout(horizon: usize, has_tilt: bool) -> Layout {
-    let s0 = horizon;
+fn layout(n: usize, horizon: usize, has_tilt: bool) -> Layout {
+    let nx = n * (horizon + 1);
+    let u0 = nx;
+    let s0 = u0 + horizon;
     let st = s0 + if has_tilt { horizon } else { 0 };
-    let row_tilt = 2 * horizon;
+    let n_vars = st + 1;
+    let n_eq = nx;
+    let row_u = n_eq;
+    let row_tilt = row_u + 2 * horizon;
+    let row_term = row_tilt + if has_tilt { 3 * horizon } else { 0 };
     Layout {
+        n,
         horizon,
+        u0,
         s0,
         st,
-        n_vars: st + 1,
+        n_vars,
+        n_eq,
+        row_u,
         row_tilt,
-        row_term: row_tilt + if has_tilt { 3 * horizon } else { 0 },
+        row_term,
     }
 }
 
-/// `Γ_0 .. Γ_N` (each n × N): `Γ_{k+1} = A Γ_k + B e_kᵀ`, so column j of `Γ_k` is `A^{k-1-j} B`
-/// for j < k and zero otherwise.
-fn input_responses(a: &DMatrix<f64>, b: &DMatrix<f64>, horizon: usize) -> Vec<DMatrix<f64>> {
-    let n = a.nrows();
-    let mut out = vec![DMatrix::zeros(n, horizon)];
-    for k in 0..horizon {
-        let mut g = a * &out[k];
-        g.column_mut(k).copy_from(&b.column(0));
-        out.push(g);
-    }
-    out
-}
-
-/// The fixed QP data: P (upper), A, and the initial q and b (the per-step parts are overwritten
-/// by `fill_b`). Only structurally nonzero entries of Γ are stored (`Γ_k` column j for
-/// j < k), but every one of those is kept even when it is zero: the pattern is fixed.
+/// The fixed QP data: P (upper), A, and the initial q and b (the constant parts stay; the
+/// per-step parts are overwritten by `fill_vectors`).
 #[allow(clippy::too_many_arguments)]
 fn build_qp(
     l: &Layout,
-    gammas: &[DMatrix<f64>],
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
     q: &[f64],
     r: f64,
     p: &DMatrix<f64>,
@@ -422,19 +410,17 @@ fn build_qp(
     tilt: Option<(usize, f64, f64)>,
     input_box: (f64, f64),
 ) -> (Triplets, Triplets, Vec<f64>, Vec<f64>) {
-    let big_n = l.horizon;
-    // H = 2 (R I + Σ_{k=1}^{N-1} Γ_kᵀ Q Γ_k + Γ_Nᵀ P Γ_N)
-    let qm = DMatrix::from_diagonal(&DVector::from_column_slice(q));
-    let mut h = DMatrix::from_diagonal_element(big_n, big_n, r);
-    for g in &gammas[1..big_n] {
-        h += g.transpose() * &qm * g;
-    }
-    let g_n = &gammas[big_n];
-    h += g_n.transpose() * p * g_n;
+    let n = l.n;
     let mut pu = Triplets::new();
-    for j in 0..big_n {
-        for i in 0..=j {
-            pu.push((i, j, (h[(i, j)] + h[(j, i)])));
+    for k in 0..l.horizon {
+        for (i, &qi) in q.iter().enumerate() {
+            pu.push((l.x(k, i), l.x(k, i), 2.0 * qi));
+        }
+        pu.push((l.u0 + k, l.u0 + k, 2.0 * r));
+    }
+    for i in 0..n {
+        for j in i..n {
+            pu.push((l.x(l.horizon, i), l.x(l.horizon, j), 2.0 * p[(i, j)]));
         }
     }
     let mut qv = vec![0.0; l.n_vars];
@@ -446,36 +432,47 @@ fn build_qp(
     let mut at = Triplets::new();
     let n_rows = l.row_term + term.n_rows() + 1;
     let mut bv = vec![0.0; n_rows];
+    // x_0 = x̂
+    for i in 0..n {
+        at.push((i, l.x(0, i), 1.0));
+    }
+    // x_{k+1} - A x_k - B w_k = B d (every entry kept, even zeros: the pattern is fixed)
+    for k in 0..l.horizon {
+        for i in 0..n {
+            let row = n + k * n + i;
+            at.push((row, l.x(k + 1, i), 1.0));
+            for j in 0..n {
+                at.push((row, l.x(k, j), -a[(i, j)]));
+            }
+            at.push((row, l.u0 + k, -b[(i, 0)]));
+        }
+    }
     // input box (hard)
     let (lo, hi) = input_box;
-    for k in 0..big_n {
-        at.push((2 * k, k, 1.0));
-        bv[2 * k] = hi;
-        at.push((2 * k + 1, k, -1.0));
-        bv[2 * k + 1] = -lo;
+    for k in 0..l.horizon {
+        at.push((l.row_u + 2 * k, l.u0 + k, 1.0));
+        bv[l.row_u + 2 * k] = hi;
+        at.push((l.row_u + 2 * k + 1, l.u0 + k, -1.0));
+        bv[l.row_u + 2 * k + 1] = -lo;
     }
     // tilt at nodes 1..=N, softened by s_k >= 0
     if let Some((ti, tlo, thi)) = tilt {
-        for k in 0..big_n {
+        for k in 0..l.horizon {
             let row = l.row_tilt + 3 * k;
-            let g = &gammas[k + 1];
-            for j in 0..=k {
-                at.push((row, j, g[(ti, j)]));
-                at.push((row + 1, j, -g[(ti, j)]));
-            }
             let s = l.s0 + k;
+            at.push((row, l.x(k + 1, ti), 1.0));
             at.push((row, s, -1.0));
             bv[row] = thi;
+            at.push((row + 1, l.x(k + 1, ti), -1.0));
             at.push((row + 1, s, -1.0));
             bv[row + 1] = -tlo;
             at.push((row + 2, s, -1.0));
         }
     }
     // terminal set around the reference at node N, softened by s_T >= 0
-    let hg = &term.h * g_n;
     for rr in 0..term.n_rows() {
-        for j in 0..big_n {
-            at.push((l.row_term + rr, j, hg[(rr, j)]));
+        for j in 0..n {
+            at.push((l.row_term + rr, l.x(l.horizon, j), term.h[(rr, j)]));
         }
         at.push((l.row_term + rr, l.st, -1.0));
         bv[l.row_term + rr] = term.k[rr];
@@ -504,111 +501,4 @@ fn quad(m: &[f64], u: &[f64], v: &[f64], n: usize) -> f64 {
     (0..n)
         .map(|i| u[i] * (0..n).map(|j| m[i * n + j] * v[j]).sum::<f64>())
         .sum()
-}
-
-#[cfg(test)]
-#[path = "subsystem_sparse_ref.rs"]
-mod sparse_ref;
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::control::CascadeConfig;
-    use rand::{Rng, SeedableRng};
-    use rand_chacha::ChaCha8Rng;
-
-    fn mat(v: &[f64], rows: usize) -> DMatrix<f64> {
-        DMatrix::from_row_slice(rows, v.len() / rows, v)
-    }
-
-    /// The condensed QP must have the optimum of the sparse one (states as variables) it
-    /// replaced: the applied input, on random states that do and do not activate the
-    /// tilt, input and terminal constraints, with moving references and disturbances.
-    #[test]
-    fn condensed_qp_equals_the_sparse_formulation() {
-        let c = CascadeConfig::default();
-        let mut rng = ChaCha8Rng::seed_from_u64(3);
-        for axis in Axis::ALL {
-            let i = axis.index();
-            let setup = SubsystemSetup {
-                axis,
-                ts_s: c.ts_s,
-                horizon: c.horizon,
-                q_diag: c.q_diag[i].clone(),
-                r: c.r[i],
-                terminal_input_margin: c.terminal_input_margin[i],
-                time_limit_s: 100.0,
-            };
-            let mut mpc = SubsystemMpc::new(&setup).unwrap();
-            mpc.shortcut_enabled = false;
-            let n = mpc.n;
-            let mut reference = sparse_ref::SparseReference::new(
-                &mat(&mpc.a, n),
-                &DMatrix::from_column_slice(n, 1, &mpc.b),
-                &setup.q_diag,
-                setup.r,
-                &mat(&mpc.p, n),
-                &mpc.terminal.set,
-                mpc.tilt,
-                axis.input_box(),
-                setup.horizon,
-            );
-            let (mut compared, mut constrained, mut softened) = (0, 0, 0);
-            for _ in 0..40 {
-                let x0: Vec<f64> = match n {
-                    4 => vec![
-                        rng.gen_range(-0.1..0.1),
-                        rng.gen_range(-0.03..0.03),
-                        rng.gen_range(-0.5..0.5),
-                        rng.gen_range(-3.0..3.0),
-                    ],
-                    _ => vec![rng.gen_range(-0.6..0.6), rng.gen_range(-3.0..3.0)],
-                };
-                let r0: f64 = rng.gen_range(-0.5..0.5);
-                let v: f64 = rng.gen_range(-0.2..0.2);
-                let refs: Vec<f64> = (0..=setup.horizon)
-                    .map(|k| r0 + v * setup.ts_s * k as f64)
-                    .collect();
-                let d = rng.gen_range(-0.02..0.02);
-                let out = mpc.step(&x0, &refs, d);
-                // hard-feasible problems only: with a slack active the L1 weight dominates the
-                // objective and the gap tolerance no longer pins the input down to 1e-5
-                let StepPath::Qp(QpOutcome::Optimal) = out.path else {
-                    continue;
-                };
-                if out.softened > 0 {
-                    softened += 1;
-                    continue;
-                }
-                let dx0: Vec<f64> = x0.iter().zip(&mpc.xr[..n]).map(|(x, r)| x - r).collect();
-                let Some(sparse) = reference.solve(&dx0, &mpc.xr, &mpc.ur, &mpc.resid) else {
-                    continue;
-                };
-                compared += 1;
-                let dense: Vec<f64> = (0..setup.horizon)
-                    .map(|k| mpc.du[k] + mpc.qp.x()[k])
-                    .collect();
-                // the applied move to the shortcut test's tolerance; the later moves are
-                // determined only as well as the gap tolerance allows, so a sanity bound
-                assert!(
-                    (dense[0] - sparse[0]).abs() < 1e-5,
-                    "{axis:?}: condensed {} vs sparse {}",
-                    dense[0],
-                    sparse[0]
-                );
-                for (k, (a, b)) in dense.iter().zip(&sparse).enumerate() {
-                    assert!((a - b).abs() < 0.1, "{axis:?} move {k}: {a} vs {b}");
-                }
-                // the sample exercised a constraint when the unconstrained optimum differs
-                if !mpc.unconstrained(&x0) {
-                    constrained += 1;
-                }
-            }
-            assert!(
-                compared >= 20,
-                "{axis:?}: only {compared} comparisons ({softened} softened)"
-            );
-            assert!(constrained >= 5, "{axis:?}: only {constrained} constrained");
-        }
-    }
 }
