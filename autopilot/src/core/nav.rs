@@ -134,7 +134,10 @@ impl Rtl {
                         self.phase = RtlPhase::Land;
                         continue;
                     }
-                    return stop_at(cfg, to, None);
+                    // The way home is a straight leg at the return altitude.
+                    let mut t = stop_at(cfg, to, None);
+                    t.follow_leg = true;
+                    return t;
                 }
                 RtlPhase::Land => {
                     if inp.landed {
