@@ -5,5 +5,6 @@ pub mod controller;
 pub mod geo;
 pub mod mission;
 pub mod nav;
+pub mod offboard;
 pub mod planner;
 pub mod vehicle;

@@ -5,13 +5,15 @@ use crate::control::nmpc::switcher::SwitcherConfig;
 use crate::control::nmpc::NmpcConfig;
 use crate::control::{CascadeConfig, ControlOutput, RefPoint};
 use crate::core::commander::{
-    self, Context, Denied, Event, GcsLossAction, LandedState, NavMode, PreArm, State,
+    self, Context, Denied, Event, GcsLossAction, LandedState, NavMode, OffboardLossAction, PreArm,
+    State,
 };
 use crate::core::controller::Controller;
 use crate::core::geo::{yaw_enu_from_heading, GeoPoint, LocalOrigin};
 use crate::core::mission::exec::{Finish, Frame, MissionExec};
 use crate::core::mission::{self, ItemError, MissionStore, RawItem, ValidationLimits};
 use crate::core::nav::{land_target, stop_at, NavConfig, NavInput, Rtl};
+use crate::core::offboard::{self, Clock, Setpoint, Stream};
 use crate::core::planner::{Limits, Planner, Target};
 use crate::params::ParamTable;
 use nalgebra::Vector3;
@@ -113,6 +115,11 @@ enum Activity {
     Mission(MissionExec),
     Rtl(Rtl),
     Land(Vector3<f64>),
+    /// Following the offboard stream; `airborne` once it has left the ground (so that a descent
+    /// onto the ground, not the ground it armed on, counts as a touchdown).
+    Offboard {
+        airborne: bool,
+    },
 }
 
 /// Controller internals for telemetry.
@@ -163,6 +170,8 @@ pub struct Vehicle {
     pending_reposition: Option<Target>,
     wanted_config: Option<SwitcherConfig>,
     rebuild_requested: bool,
+    offboard: Stream,
+    wall_s: Option<f64>,
 }
 
 impl Vehicle {
@@ -198,6 +207,8 @@ impl Vehicle {
             pending_reposition: None,
             wanted_config: None,
             rebuild_requested: false,
+            offboard: Stream::default(),
+            wall_s: None,
         };
         v.rebuild_if_needed();
         v
@@ -414,6 +425,7 @@ impl Vehicle {
             Activity::Mission(e) => e.is_landing(),
             Activity::Rtl(r) => matches!(r.phase, crate::core::nav::RtlPhase::Land),
             Activity::Land(_) => true,
+            Activity::Offboard { airborne: false } => return LandedState::OnGround,
             _ => false,
         };
         self.state.landed_state(landing)
@@ -474,7 +486,45 @@ impl Vehicle {
         Context {
             prearm: self.prearm(),
             has_mission: !self.mission.is_empty(),
+            offboard_signal: self.offboard_signal(),
         }
+    }
+
+    // ---- offboard ----------------------------------------------------------------------------
+
+    /// The shell's wall clock, s (a second witness for the offboard stream's freshness; see
+    /// [`offboard::Stream::fresh`]). Without a shell it is never set.
+    pub fn set_wall_clock(&mut self, wall_s: f64) {
+        self.wall_s = Some(wall_s);
+    }
+
+    fn clock(&self) -> Clock {
+        Clock {
+            vehicle_s: self.now_s,
+            wall_s: self.wall_s,
+        }
+    }
+
+    /// A valid offboard setpoint (already parsed and checked at the boundary). Body velocities
+    /// are rotated with the attitude now, as PX4 does on arrival.
+    pub fn offboard_setpoint(&mut self, c: &offboard::Command) {
+        let euler = self
+            .x
+            .map(|x| Vector3::new(x[ix::ROLL], x[ix::PITCH], x[ix::YAW]))
+            .unwrap_or_else(Vector3::zeros);
+        let sp = offboard::resolve(c, &euler);
+        self.offboard.accept(sp, self.clock());
+    }
+
+    /// A valid setpoint arrived within `COM_OF_LOSS_T` (what OFFBOARD needs to start and stay).
+    pub fn offboard_signal(&self) -> bool {
+        self.offboard
+            .fresh(self.clock(), self.params.get("COM_OF_LOSS_T"))
+    }
+
+    /// The newest offboard setpoint (local ENU), if any.
+    pub fn offboard_latest(&self) -> Option<&Setpoint> {
+        self.offboard.latest()
     }
 
     /// Run an event through the commander and start what the new state needs.
@@ -600,8 +650,14 @@ impl Vehicle {
             }
             State::Rtl => Activity::Rtl(Rtl::start(&cfg, &inp)),
             State::Land => Activity::Land(inp.pos_enu_m),
+            State::Offboard => Activity::Offboard {
+                airborne: inp.pos_enu_m.z - home.z > LAND_ALT_M,
+            },
         };
-        if self.state == State::Takeoff || self.state == State::Mission {
+        if matches!(
+            self.state,
+            State::Takeoff | State::Mission | State::Offboard
+        ) {
             // Taking off from the ground: the reference starts where the vehicle is.
             if matches!(old, State::ArmedOnGround | State::Landed | State::Disarmed) {
                 let x = self.x.unwrap_or_else(State12::zeros);
@@ -807,8 +863,54 @@ impl Vehicle {
         let cfg = self.nav_config();
         self.targets.clear();
         let mut events = vec![];
+        // An offboard setpoint the planner's targets cannot express (velocities, partial axes).
+        let mut offboard_ref: Option<Setpoint> = None;
+        // A yaw rate alongside a full position (the target has no yaw; the rate turns the reference).
+        let mut offboard_yaw_rate: Option<Setpoint> = None;
         match &mut self.activity {
             Activity::Idle => {}
+            Activity::Offboard { airborne } => {
+                if inp.pos_enu_m.z - inp.home_enu_m.z > LAND_ALT_M {
+                    *airborne = true;
+                }
+                let clock = Clock {
+                    vehicle_s: self.now_s,
+                    wall_s: self.wall_s,
+                };
+                let loss_t = self.params.get("COM_OF_LOSS_T");
+                match self.offboard.latest().copied() {
+                    Some(sp) if self.offboard.fresh(clock, loss_t) => {
+                        if let Some(p) = sp.full_position() {
+                            let floor = inp.home_enu_m.z - offboard::BELOW_GROUND_M;
+                            let to = Vector3::new(p.x, p.y, p.z.max(floor));
+                            self.targets.push(stop_at(&cfg, to, sp.yaw_rad));
+                            if sp.yaw_rad.is_none() && sp.yaw_rate_rad_s.is_some() {
+                                offboard_yaw_rate = Some(sp);
+                            }
+                        } else {
+                            offboard_ref = Some(sp);
+                        }
+                        let ref_low = self
+                            .planner
+                            .map(|p| p.pos_enu_m.z <= inp.home_enu_m.z + LAND_ALT_M)
+                            .unwrap_or(false);
+                        if *airborne && inp.landed && ref_low {
+                            events.push(Event::TouchedDown);
+                        }
+                    }
+                    _ => {
+                        let action =
+                            OffboardLossAction::from_param(self.params.get("COM_OBL_RC_ACT"));
+                        self.notes.push(Note::Text {
+                            severity: 2,
+                            text: format!(
+                                "offboard setpoints lost for {loss_t:.1} s (COM_OF_LOSS_T): failsafe {action:?}"
+                            ),
+                        });
+                        events.push(Event::OffboardLost(action));
+                    }
+                }
+            }
             Activity::Hold(t) => self.targets.push(*t),
             Activity::Takeoff(t) => {
                 self.targets.push(*t);
@@ -901,8 +1003,17 @@ impl Vehicle {
                 t.follow_leg = false;
             }
         }
-        if let Some(p) = self.planner.as_mut() {
+        if let (Some(p), Some(sp)) = (self.planner.as_mut(), offboard_ref) {
+            let ground_z = inp.home_enu_m.z;
             if self.last_control_s.is_some() {
+                offboard::step_reference(p, &sp, &cfg.limits, ground_z, ts);
+            }
+            offboard::preview_reference(p, &sp, &cfg.limits, ground_z, ts, n, &mut self.refs);
+        } else if let Some(p) = self.planner.as_mut() {
+            if self.last_control_s.is_some() {
+                if let Some(sp) = &offboard_yaw_rate {
+                    offboard::step_yaw(p, sp, &cfg.limits, ts);
+                }
                 let passed = p.advance(&self.targets, ts);
                 if passed > 0 {
                     if let Activity::Mission(e) = &mut self.activity {
@@ -912,6 +1023,13 @@ impl Vehicle {
                 }
             }
             p.preview(&self.targets, ts, n, &mut self.refs);
+            if let Some(sp) = &offboard_yaw_rate {
+                let mut q = *p;
+                for r in self.refs.iter_mut().skip(1) {
+                    offboard::step_yaw(&mut q, sp, &cfg.limits, ts);
+                    r.yaw_rad = q.yaw_rad;
+                }
+            }
         }
     }
 

@@ -4,7 +4,7 @@
 //! resend of a command that already took effect is accepted again without doing it twice
 //! (arming an armed vehicle, a takeoff already climbing, the mode we are in).
 
-use crate::core::commander::NavMode;
+use crate::core::commander::{Denied, NavMode};
 use crate::core::vehicle::{Request, Vehicle};
 use crate::io::telemetry::RateTable;
 use mavlink::dialects::common::*;
@@ -97,6 +97,10 @@ fn refuse(result: MavResult, why: impl Into<String>) -> Reply {
 fn from_request(v: &mut Vehicle, r: Request) -> Reply {
     match v.request(r) {
         Ok(()) => ok(),
+        // PX4 answers a mode its checks cannot run now (no offboard stream) as temporary.
+        Err(e @ Denied::NoOffboardSignal(_)) => {
+            refuse(MavResult::MAV_RESULT_TEMPORARILY_REJECTED, e.to_string())
+        }
         Err(e) => refuse(MavResult::MAV_RESULT_DENIED, e.to_string()),
     }
 }
@@ -201,7 +205,9 @@ pub fn set_px4_mode(v: &mut Vehicle, main: u8, sub: u8) -> Reply {
         Some(m) => from_request(v, Request::SetMode(m)),
         None => refuse(
             MavResult::MAV_RESULT_DENIED,
-            format!("mode {main}/{sub} not supported (hold, mission, RTL, land, takeoff)"),
+            format!(
+                "mode {main}/{sub} not supported (hold, mission, RTL, land, takeoff, offboard)"
+            ),
         ),
     }
 }
@@ -390,8 +396,21 @@ mod tests {
                 MAV_RESULT_DENIED,
             ),
             (
-                "offboard mode",
+                "select offboard while disarmed (PX4 allows; arming checks the stream)",
                 long(MAV_CMD_DO_SET_MODE, [1.0, 6.0, 0.0, 0.0, 0.0, 0.0, 0.0]),
+                MAV_RESULT_ACCEPTED,
+            ),
+            (
+                "arm in offboard without a setpoint stream",
+                long(
+                    MAV_CMD_COMPONENT_ARM_DISARM,
+                    [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+                ),
+                MAV_RESULT_TEMPORARILY_REJECTED,
+            ),
+            (
+                "manual mode not supported",
+                long(MAV_CMD_DO_SET_MODE, [1.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0]),
                 MAV_RESULT_DENIED,
             ),
             (
@@ -487,6 +506,11 @@ mod tests {
                 "rtl on the ground",
                 long(MAV_CMD_NAV_RETURN_TO_LAUNCH, NAN7),
                 MAV_RESULT_DENIED,
+            ),
+            (
+                "offboard armed without a setpoint stream",
+                long(MAV_CMD_DO_SET_MODE, [129.0, 6.0, 0.0, 0.0, 0.0, 0.0, 0.0]),
+                MAV_RESULT_TEMPORARILY_REJECTED,
             ),
             (
                 "takeoff (NaN: MIS_TAKEOFF_ALT)",

@@ -7,13 +7,14 @@
 //! - [`wire`]: datagrams <-> frames (v1 and v2 in, v2 out).
 //! - [`plant_link`]: ODOMETRY / HIL_STATE_QUATERNION in, HIL_ACTUATOR_CONTROLS out.
 //! - [`gcs_link`]: one bound socket per ground-station peer.
-//! - [`command`], [`mission_protocol`], [`param_protocol`]: the microservices (pure).
+//! - [`command`], [`mission_protocol`], [`param_protocol`], [`offboard`]: the microservices (pure).
 //! - [`telemetry`]: one file per stream and the per-link rate table.
 //! - [`shell`]: the one task that owns the sockets and the vehicle.
 
 pub mod command;
 pub mod gcs_link;
 pub mod mission_protocol;
+pub mod offboard;
 pub mod param_protocol;
 pub mod plant_link;
 pub mod shell;

@@ -6,6 +6,7 @@
 use super::command::{self, Cmd, Follow};
 use super::gcs_link::GcsLink;
 use super::mission_protocol::{self, MissionProtocol, Peer};
+use super::offboard::{self, Offboard};
 use super::param_protocol;
 use super::plant_link;
 use super::telemetry::{self, controller, heartbeat, Battery, Snapshot, STREAMS};
@@ -68,6 +69,7 @@ struct Shell {
     plant_addr: SocketAddr,
     plant_enc: Encoder,
     mission: MissionProtocol,
+    offboard: Offboard,
     params_file: Option<PathBuf>,
     t0: Instant,
     last_plant_s: Option<f64>,
@@ -174,6 +176,7 @@ pub async fn run(cfg: Config, shutdown: impl Future<Output = ()>) -> Result<(), 
         plant_addr: cfg.plant,
         plant_enc: Encoder::new(id),
         mission: MissionProtocol::default(),
+        offboard: Offboard::default(),
         params_file: cfg.params_file,
         t0: Instant::now(),
         last_plant_s: None,
@@ -367,6 +370,7 @@ impl Shell {
                     .step(dt, self.v.armed(), self.v.actuators().sum());
             }
             self.last_state_usec = Some(s.time_usec);
+            self.v.set_wall_clock(now);
             if self.v.on_state(s.time_usec as f64 * 1e-6, s.x) {
                 let t = Instant::now();
                 self.v.control_step();
@@ -393,6 +397,7 @@ impl Shell {
 
     fn on_gcs(&mut self, link: usize, buf: &[u8], from: SocketAddr) {
         let now = now_s(self.t0);
+        self.v.set_wall_clock(now);
         for inb in wire::parse_datagram(buf) {
             self.on_inbound(link, inb, from, now);
         }
@@ -497,6 +502,11 @@ impl Shell {
                     self.text(s, &t);
                 }
             }
+            m if offboard::is_setpoint(m) => {
+                if let Some((sev, t)) = self.offboard.on_message(&mut self.v, m, now) {
+                    self.text(sev, &t);
+                }
+            }
             MavMessage::REQUEST_DATA_STREAM(m) => {
                 self.links[link].rates.set_group(
                     m.req_stream_id as u8,
@@ -591,6 +601,8 @@ impl Shell {
                     let caps = MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_MISSION_INT
                         | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_COMMAND_INT
                         | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE
+                        | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
+                        | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_GLOBAL_INT
                         | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_MAVLINK2;
                     let mut custom = [0u8; 8];
                     custom.copy_from_slice(b"mpcsitl\0");
@@ -655,6 +667,7 @@ impl Shell {
 
     fn on_tick(&mut self) {
         let now = now_s(self.t0);
+        self.v.set_wall_clock(now);
         let tel = self.telemetry_clock.advance(now, None);
         self.publish(tel);
         // Plant watchdog.

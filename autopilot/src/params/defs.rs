@@ -52,6 +52,10 @@ pub const DEFS: &[ParamDef] = &[
     ParamDef { name: "COM_DL_LOSS_T", kind: Real, default: 10.0, min: 1.0, max: 300.0, unit: "s", mutability: Runtime, doc: "Ground-station link loss timeout (wall clock)" },
     ParamDef { name: "NAV_DLL_ACT", kind: Int, default: 1.0, min: 0.0, max: 2.0, unit: "", mutability: Runtime,
         doc: "Action on ground-station link loss during a mission: 0 continue, 1 return to launch, 2 land" },
+    ParamDef { name: "COM_OF_LOSS_T", kind: Real, default: 1.0, min: 0.05, max: 60.0, unit: "s", mutability: Runtime,
+        doc: "Offboard setpoint loss timeout (PX4): OFFBOARD needs a valid setpoint younger than this (vehicle time; see docs/mavlink.md)" },
+    ParamDef { name: "COM_OBL_RC_ACT", kind: Int, default: 0.0, min: 0.0, max: 5.0, unit: "", mutability: Runtime,
+        doc: "Action on offboard loss (PX4 values): 0 position, 1 altitude, 2 manual (without sticks all hold position), 3 return, 4 land, 5 hold" },
     ParamDef { name: "COM_PLANT_LOSS_T", kind: Real, default: 1.0, min: 0.1, max: 60.0, unit: "s", mutability: Runtime, doc: "Plant link loss timeout (wall clock)" },
     ParamDef { name: "BAT_CAPACITY", kind: Real, default: 10000.0, min: 100.0, max: 100000.0, unit: "mAh", mutability: Runtime, doc: "Simulated battery capacity" },
 ];

@@ -27,6 +27,8 @@ pub enum State {
     Land,
     /// Touched down after a landing; disarms after `COM_DISARM_LAND`.
     Landed,
+    /// Following an external setpoint stream (PX4 OFFBOARD).
+    Offboard,
 }
 
 /// The PX4 flight modes we report and accept (main mode 4 = AUTO).
@@ -42,17 +44,20 @@ pub enum NavMode {
     Land,
     /// AUTO_TAKEOFF.
     Takeoff,
+    /// OFFBOARD (main mode 6).
+    Offboard,
 }
 
 impl NavMode {
-    /// PX4 sub mode of main mode AUTO (4).
-    pub fn px4_sub_mode(self) -> u8 {
+    /// PX4 (main mode, sub mode): AUTO (4) with its sub modes, or OFFBOARD (6, 0).
+    pub fn px4_mode(self) -> (u8, u8) {
         match self {
-            NavMode::Takeoff => 2,
-            NavMode::Hold => 3,
-            NavMode::Mission => 4,
-            NavMode::Rtl => 5,
-            NavMode::Land => 6,
+            NavMode::Takeoff => (4, 2),
+            NavMode::Hold => (4, 3),
+            NavMode::Mission => (4, 4),
+            NavMode::Rtl => (4, 5),
+            NavMode::Land => (4, 6),
+            NavMode::Offboard => (6, 0),
         }
     }
 
@@ -64,6 +69,8 @@ impl NavMode {
             (4, 4) => Some(NavMode::Mission),
             (4, 5) => Some(NavMode::Rtl),
             (4, 6) => Some(NavMode::Land),
+            // PX4 ignores the sub mode of OFFBOARD.
+            (6, _) => Some(NavMode::Offboard),
             // POSCTL / ALTCTL have no stick input here: hold is the closest.
             (3, 0) | (2, 0) => Some(NavMode::Hold),
             _ => None,
@@ -72,7 +79,8 @@ impl NavMode {
 
     /// HEARTBEAT custom_mode (PX4 layout: main << 16 | sub << 24).
     pub fn custom_mode(self) -> u32 {
-        (4u32 << 16) | ((self.px4_sub_mode() as u32) << 24)
+        let (main, sub) = self.px4_mode();
+        ((main as u32) << 16) | ((sub as u32) << 24)
     }
 }
 
@@ -104,6 +112,31 @@ pub enum Event {
     GcsLost(GcsLossAction),
     /// The plant link is gone: nothing we command arrives.
     PlantLost,
+    /// The offboard setpoint stream went stale (`COM_OF_LOSS_T`), with `COM_OBL_RC_ACT`.
+    OffboardLost(OffboardLossAction),
+}
+
+/// What to do when the offboard stream is lost (`COM_OBL_RC_ACT`, PX4's values). Without sticks
+/// PX4's position / altitude / manual fallbacks all end up holding position.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum OffboardLossAction {
+    /// Hold position (0 position, 1 altitude, 2 manual, 5 hold).
+    Hold,
+    /// Return to launch (3).
+    ReturnToLaunch,
+    /// Land in place (4).
+    Land,
+}
+
+impl OffboardLossAction {
+    /// From the parameter value.
+    pub fn from_param(v: f64) -> Self {
+        match v as i64 {
+            3 => OffboardLossAction::ReturnToLaunch,
+            4 => OffboardLossAction::Land,
+            _ => OffboardLossAction::Hold,
+        }
+    }
 }
 
 /// What to do when the ground-station link is lost during a mission (`NAV_DLL_ACT`).
@@ -146,6 +179,9 @@ pub enum Denied {
     /// No mission stored.
     #[error("mission refused: no mission uploaded")]
     NoMission,
+    /// OFFBOARD needs a fresh setpoint stream (PX4 answers TEMPORARILY_REJECTED).
+    #[error("{0} refused: no offboard setpoint stream (send setpoints first)")]
+    NoOffboardSignal(&'static str),
 }
 
 /// Everything the transitions look at besides the state.
@@ -155,6 +191,8 @@ pub struct Context {
     pub prearm: PreArm,
     /// A mission is stored.
     pub has_mission: bool,
+    /// A valid offboard setpoint arrived within `COM_OF_LOSS_T`.
+    pub offboard_signal: bool,
 }
 
 /// The result of an accepted event.
@@ -170,7 +208,7 @@ pub struct Next {
 pub fn transition(state: State, mode: NavMode, ev: Event, ctx: &Context) -> Result<Next, Denied> {
     use State::*;
     let next = |state, mode| Ok(Next { state, mode });
-    let in_air = matches!(state, Takeoff | Hold | Mission | Rtl | Land);
+    let in_air = matches!(state, Takeoff | Hold | Mission | Rtl | Land | Offboard);
     match ev {
         Event::Arm => match state {
             Disarmed => {
@@ -178,6 +216,11 @@ pub fn transition(state: State, mode: NavMode, ev: Event, ctx: &Context) -> Resu
                 match mode {
                     NavMode::Mission if ctx.has_mission => next(Mission, NavMode::Mission),
                     NavMode::Takeoff => next(Takeoff, NavMode::Takeoff),
+                    // PX4: arming in OFFBOARD needs the stream (the mode must be able to run).
+                    NavMode::Offboard if !ctx.offboard_signal => {
+                        Err(Denied::NoOffboardSignal("arming in offboard"))
+                    }
+                    NavMode::Offboard => next(Offboard, NavMode::Offboard),
                     _ => next(ArmedOnGround, NavMode::Hold),
                 }
             }
@@ -192,12 +235,17 @@ pub fn transition(state: State, mode: NavMode, ev: Event, ctx: &Context) -> Resu
         Event::Takeoff => match state {
             Disarmed => Err(Denied::NotArmed("takeoff")),
             ArmedOnGround | Landed | Takeoff | Hold => next(Takeoff, NavMode::Takeoff),
-            Mission | Rtl | Land => next(Takeoff, NavMode::Takeoff),
+            Mission | Rtl | Land | Offboard => next(Takeoff, NavMode::Takeoff),
         },
         Event::SetMode(m) => match (state, m) {
             (_, NavMode::Mission) if !ctx.has_mission => Err(Denied::NoMission),
             (Disarmed, NavMode::Rtl | NavMode::Land) => Err(Denied::NotArmed("mode change")),
+            // PX4 always allows a mode change while disarmed (arming checks the stream).
             (Disarmed, m) => next(Disarmed, m),
+            (_, NavMode::Offboard) if !ctx.offboard_signal => {
+                Err(Denied::NoOffboardSignal("offboard"))
+            }
+            (_, NavMode::Offboard) => next(Offboard, NavMode::Offboard),
             (_, NavMode::Takeoff) => next(Takeoff, NavMode::Takeoff),
             (_, NavMode::Mission) => next(Mission, NavMode::Mission),
             (ArmedOnGround | Landed, NavMode::Hold) => next(state, NavMode::Hold),
@@ -221,7 +269,7 @@ pub fn transition(state: State, mode: NavMode, ev: Event, ctx: &Context) -> Resu
             _ => next(state, mode),
         },
         Event::TouchedDown => match state {
-            Land | Rtl | Mission => next(Landed, mode),
+            Land | Rtl | Mission | Offboard => next(Landed, mode),
             _ => next(state, mode),
         },
         Event::DisarmDelayElapsed => match state {
@@ -231,6 +279,12 @@ pub fn transition(state: State, mode: NavMode, ev: Event, ctx: &Context) -> Resu
         Event::GcsLost(action) => match (state, action) {
             (Mission, GcsLossAction::ReturnToLaunch) => next(Rtl, NavMode::Rtl),
             (Mission, GcsLossAction::Land) => next(Land, NavMode::Land),
+            _ => next(state, mode),
+        },
+        Event::OffboardLost(action) => match (state, action) {
+            (Offboard, OffboardLossAction::Hold) => next(Hold, NavMode::Hold),
+            (Offboard, OffboardLossAction::ReturnToLaunch) => next(Rtl, NavMode::Rtl),
+            (Offboard, OffboardLossAction::Land) => next(Land, NavMode::Land),
             _ => next(state, mode),
         },
         Event::PlantLost => {
@@ -286,7 +340,13 @@ mod tests {
         Context {
             prearm,
             has_mission,
+            offboard_signal: false,
         }
+    }
+
+    fn with_stream(mut c: Context) -> Context {
+        c.offboard_signal = true;
+        c
     }
 
     type Row = (
@@ -682,7 +742,14 @@ mod tests {
 
     #[test]
     fn px4_custom_modes_round_trip() {
-        for m in [M::Hold, M::Mission, M::Rtl, M::Land, M::Takeoff] {
+        for m in [
+            M::Hold,
+            M::Mission,
+            M::Rtl,
+            M::Land,
+            M::Takeoff,
+            M::Offboard,
+        ] {
             let c = m.custom_mode();
             assert_eq!(
                 NavMode::from_px4(((c >> 16) & 0xff) as u8, (c >> 24) as u8),
@@ -691,7 +758,231 @@ mod tests {
         }
         assert_eq!(M::Mission.custom_mode(), 67371008);
         assert_eq!(M::Hold.custom_mode(), 50593792);
-        assert_eq!(NavMode::from_px4(6, 0), None); // offboard not supported
+        assert_eq!(M::Offboard.custom_mode(), 393216);
+        assert_eq!(NavMode::from_px4(6, 0), Some(M::Offboard));
+        assert_eq!(NavMode::from_px4(6, 3), Some(M::Offboard));
+    }
+
+    /// (what, state, mode, event, stream fresh, expected) for OFFBOARD, PX4's rules.
+    type OffRow = (
+        &'static str,
+        State,
+        NavMode,
+        Event,
+        bool,
+        Result<(State, NavMode), Denied>,
+    );
+
+    #[test]
+    fn offboard_transition_table() {
+        use OffboardLossAction as L;
+        let no = |w| Err(Denied::NoOffboardSignal(w));
+        let rows: Vec<OffRow> = vec![
+            (
+                "select offboard while disarmed (PX4 always allows)",
+                Disarmed,
+                M::Hold,
+                Event::SetMode(M::Offboard),
+                false,
+                Ok((Disarmed, M::Offboard)),
+            ),
+            (
+                "arm in offboard without a stream",
+                Disarmed,
+                M::Offboard,
+                Event::Arm,
+                false,
+                no("arming in offboard"),
+            ),
+            (
+                "arm in offboard with a stream",
+                Disarmed,
+                M::Offboard,
+                Event::Arm,
+                true,
+                Ok((Offboard, M::Offboard)),
+            ),
+            (
+                "offboard on the ground without a stream",
+                ArmedOnGround,
+                M::Hold,
+                Event::SetMode(M::Offboard),
+                false,
+                no("offboard"),
+            ),
+            (
+                "offboard on the ground with a stream (takes off to it)",
+                ArmedOnGround,
+                M::Hold,
+                Event::SetMode(M::Offboard),
+                true,
+                Ok((Offboard, M::Offboard)),
+            ),
+            (
+                "offboard from hold without a stream",
+                Hold,
+                M::Hold,
+                Event::SetMode(M::Offboard),
+                false,
+                no("offboard"),
+            ),
+            (
+                "offboard from hold",
+                Hold,
+                M::Hold,
+                Event::SetMode(M::Offboard),
+                true,
+                Ok((Offboard, M::Offboard)),
+            ),
+            (
+                "offboard from mission",
+                Mission,
+                M::Mission,
+                Event::SetMode(M::Offboard),
+                true,
+                Ok((Offboard, M::Offboard)),
+            ),
+            (
+                "offboard from rtl",
+                Rtl,
+                M::Rtl,
+                Event::SetMode(M::Offboard),
+                true,
+                Ok((Offboard, M::Offboard)),
+            ),
+            (
+                "stop: offboard -> hold",
+                Offboard,
+                M::Offboard,
+                Event::SetMode(M::Hold),
+                false,
+                Ok((Hold, M::Hold)),
+            ),
+            (
+                "land from offboard",
+                Offboard,
+                M::Offboard,
+                Event::SetMode(M::Land),
+                false,
+                Ok((Land, M::Land)),
+            ),
+            (
+                "rtl from offboard",
+                Offboard,
+                M::Offboard,
+                Event::SetMode(M::Rtl),
+                false,
+                Ok((Rtl, M::Rtl)),
+            ),
+            (
+                "takeoff from offboard",
+                Offboard,
+                M::Offboard,
+                Event::Takeoff,
+                false,
+                Ok((Takeoff, M::Takeoff)),
+            ),
+            (
+                "reposition from offboard",
+                Offboard,
+                M::Offboard,
+                Event::Reposition,
+                false,
+                Ok((Hold, M::Hold)),
+            ),
+            (
+                "disarm in offboard in the air refused",
+                Offboard,
+                M::Offboard,
+                Event::Disarm { force: false },
+                true,
+                Err(Denied::InAir),
+            ),
+            (
+                "stream lost -> hold (COM_OBL_RC_ACT 0/1/2/5)",
+                Offboard,
+                M::Offboard,
+                Event::OffboardLost(L::Hold),
+                false,
+                Ok((Hold, M::Hold)),
+            ),
+            (
+                "stream lost -> land (4)",
+                Offboard,
+                M::Offboard,
+                Event::OffboardLost(L::Land),
+                false,
+                Ok((Land, M::Land)),
+            ),
+            (
+                "stream lost -> rtl (3)",
+                Offboard,
+                M::Offboard,
+                Event::OffboardLost(L::ReturnToLaunch),
+                false,
+                Ok((Rtl, M::Rtl)),
+            ),
+            (
+                "stream lost outside offboard ignored",
+                Hold,
+                M::Hold,
+                Event::OffboardLost(L::Land),
+                false,
+                Ok((Hold, M::Hold)),
+            ),
+            (
+                "touchdown in offboard (descended onto the ground)",
+                Offboard,
+                M::Offboard,
+                Event::TouchedDown,
+                true,
+                Ok((Landed, M::Offboard)),
+            ),
+            (
+                "landed in offboard auto-disarms",
+                Landed,
+                M::Offboard,
+                Event::DisarmDelayElapsed,
+                false,
+                Ok((Disarmed, M::Hold)),
+            ),
+            (
+                "plant lost in offboard disarms",
+                Offboard,
+                M::Offboard,
+                Event::PlantLost,
+                true,
+                Ok((Disarmed, M::Hold)),
+            ),
+        ];
+        for (what, s, m, ev, fresh, want) in rows {
+            let c = if fresh {
+                with_stream(ctx(true, false))
+            } else {
+                ctx(true, false)
+            };
+            let got = transition(s, m, ev, &c).map(|n| (n.state, n.mode));
+            assert_eq!(got, want, "{what}");
+        }
+        assert!(Denied::NoOffboardSignal("offboard")
+            .to_string()
+            .contains("setpoint"));
+        assert_eq!(
+            OffboardLossAction::from_param(0.0),
+            OffboardLossAction::Hold
+        );
+        assert_eq!(
+            OffboardLossAction::from_param(3.0),
+            OffboardLossAction::ReturnToLaunch
+        );
+        assert_eq!(
+            OffboardLossAction::from_param(4.0),
+            OffboardLossAction::Land
+        );
+        assert_eq!(
+            OffboardLossAction::from_param(5.0),
+            OffboardLossAction::Hold
+        );
     }
 
     #[test]
