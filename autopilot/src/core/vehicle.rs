@@ -455,6 +455,10 @@ impl Vehicle {
     pub fn reference(&self) -> Option<RefPoint> {
         self.planner.map(|p| p.ref_point())
     }
+    /// The reference's full state now (position, velocity, yaw) for POSITION_TARGET_LOCAL_NED.
+    pub fn reference_state(&self) -> Option<Planner> {
+        self.planner
+    }
 
     // ---- events from the shell ------------------------------------------------------------
 

@@ -250,6 +250,7 @@ impl Shell {
             battery: self.battery,
             control: v.control_stats(),
             rotor_sum: v.actuators().sum(),
+            reference: v.reference_state(),
             ground_truth: self.ground_truth.clone(),
         }
     }

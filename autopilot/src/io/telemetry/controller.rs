@@ -75,6 +75,7 @@ mod tests {
             battery: super::super::Battery::new(1000.0),
             control: Default::default(),
             rotor_sum: 0.0,
+            reference: None,
             ground_truth: None,
         };
         for (n, _) in super::values(&s) {

@@ -13,6 +13,7 @@ pub mod heartbeat;
 pub mod home_position;
 pub mod local_position_ned;
 pub mod mission_current;
+pub mod position_target_local_ned;
 pub mod sys_status;
 pub mod vfr_hud;
 
@@ -57,6 +58,8 @@ pub struct Snapshot {
     pub control: ControlStats,
     /// Sum of the rotor commands (throttle for VFR_HUD), model units.
     pub rotor_sum: f64,
+    /// The reference the controller tracks (position, velocity, yaw; local ENU), if any.
+    pub reference: Option<crate::core::planner::Planner>,
     /// The plant's last HIL_STATE_QUATERNION (ground truth), if any.
     pub ground_truth: Option<HIL_STATE_QUATERNION_DATA>,
 }
@@ -155,6 +158,13 @@ pub const STREAMS: &[Stream] = &[
         name: "LOCAL_POSITION_NED",
         encode: local_position_ned::encode,
         default_hz: 10.0,
+        group: 6,
+    },
+    Stream {
+        id: 85,
+        name: "POSITION_TARGET_LOCAL_NED",
+        encode: position_target_local_ned::encode,
+        default_hz: 2.0,
         group: 6,
     },
     Stream {
@@ -393,7 +403,7 @@ mod tests {
             .into_iter()
             .map(|i| STREAMS[i].id)
             .collect();
-        assert_eq!(due, vec![33, 32]);
+        assert_eq!(due, vec![33, 32, 85]);
     }
 
     #[test]
