@@ -52,3 +52,61 @@ def test_offboard_goto_velocity_stop_and_offboard_land(sim):
     home = math.dist(truth.xy()[-1], (0.0, 0.0))
     assert home < 2.0, f"landed {home:.2f} m from home (PX4: within 2 m)"
     assert truth["landed"][-1] == 1.0 and abs(truth["z"][-1]) < 0.05
+
+
+def test_offboard_body_velocity_and_global_position(sim):
+    """MAVSDK's set_velocity_body (BODY_NED, rotated by the attitude) and set_position_global
+    (GLOBAL_RELATIVE_ALT_INT, the shared projection), judged on the truth log."""
+    from mavsdk.asyncio.plugins.offboard import (
+        OffboardAsync,
+        PositionGlobalYaw,
+        PositionNedYaw,
+        VelocityBodyYawspeed,
+    )
+
+    async def flight():
+        async with Tester(sim.mavsdk_url) as t:
+            await t.wait_until_ready()
+            await t.arm()
+            off = OffboardAsync(t.system)
+            # Armed on the ground: stream, start, and OFFBOARD takes off to 2 m facing north.
+            await off.set_position_ned(PositionNedYaw(0.0, 0.0, -2.0, 0.0))
+            await off.start()
+
+            async def up() -> bool:
+                p = (await t.telemetry.position_velocity_ned()).position
+                return abs(p.down_m + 2.0) < 0.2
+
+            await t.wait_for("up at 2 m", up, 60.0)
+            # Facing north, "forward" is north and "right" is east.
+            await off.set_velocity_body(VelocityBodyYawspeed(1.0, 0.5, 0.0, 0.0))
+
+            async def moved() -> bool:
+                return (await t.telemetry.position_velocity_ned()).position.north_m > 3.0
+
+            await t.wait_for("forward 3 m", moved, 30.0)
+            # A global goto 4 m east of home, 3 m above it.
+            home = await t.telemetry.home()
+            lat, lon = home.latitude_deg, home.longitude_deg + 4.0 / (6378137.0 * math.cos(math.radians(home.latitude_deg))) * 180.0 / math.pi
+            await off.set_position_global(
+                PositionGlobalYaw(lat, lon, 3.0, 0.0, PositionGlobalYaw.AltitudeType.REL_HOME)
+            )
+
+            async def there() -> bool:
+                p = (await t.telemetry.position_velocity_ned()).position
+                return math.dist((p.north_m, p.east_m, p.down_m), (0.0, 4.0, -3.0)) < 0.3
+
+            await t.wait_for("global goto", there, 60.0)
+            await t.land()
+            await t.wait_until_disarmed(120.0)
+
+    asyncio.run(asyncio.wait_for(flight(), 240.0))
+    sim.stop()
+    truth = T.load(sim.truth_log)
+    # Body velocity forward + right while facing north: north and east both grew, north twice as fast.
+    i = next(k for k in range(len(truth)) if truth["y"][k] > 3.0)
+    assert 1.0 < truth["x"][i] < 2.5, f"east {truth['x'][i]:.2f} m when 3 m north (right 0.5 : forward 1)"
+    closest = min(
+        math.dist((truth["x"][k], truth["y"][k], truth["z"][k]), (4.0, 0.0, 3.0)) for k in range(len(truth))
+    )
+    assert closest < 0.3, f"the global goto came within {closest:.3f} m"
