@@ -299,3 +299,56 @@ fn arming_in_offboard_needs_the_stream() {
         |_, s| (s.pos_ned() - Vector3::new(1.0, 0.0, -1.5)).norm() < 0.3
     ));
 }
+
+#[test]
+fn offboard_under_the_nonlinear_mpc() {
+    let (mut v, mut sim, mut notes) = new_vehicle();
+    v.params.set("MPC_CONTROLLER", 1.0, false).unwrap();
+    v.request(Request::Arm).unwrap();
+    let sp = position_ned(0.0, 0.0, -2.0, 0.0);
+    v.offboard_setpoint(&sp);
+    v.request(Request::SetMode(NavMode::Offboard)).unwrap();
+    let goal = Vector3::new(0.0, 0.0, -2.0);
+    assert!(run_until(
+        &mut v,
+        &mut sim,
+        Some(sp),
+        60.0,
+        &mut notes,
+        |_, s| (s.pos_ned() - goal).norm() < 0.3
+    ));
+    let sp = position_ned(4.0, 0.0, -2.0, 0.0);
+    let goal = Vector3::new(4.0, 0.0, -2.0);
+    assert!(
+        run_until(&mut v, &mut sim, Some(sp), 60.0, &mut notes, |_, s| (s
+            .pos_ned()
+            - goal)
+            .norm()
+            < 0.3),
+        "{}",
+        sim.pos_ned()
+    );
+    // It arrives moving: settle first (the reference brakes within MPC_ACC_MAX).
+    run_until(&mut v, &mut sim, Some(sp), 10.0, &mut notes, |_, _| false);
+    let err = (sim.pos_ned() - goal).norm();
+    eprintln!("NMPC: goto error after 10 s more {err:.3} m");
+    assert!(err < 0.3);
+    let start = sim.pos_ned();
+    run_until(
+        &mut v,
+        &mut sim,
+        Some(velocity_ned(0.0, 1.0, 0.0, 0.0)),
+        8.0,
+        &mut notes,
+        |_, _| false,
+    );
+    let moved = sim.pos_ned() - start;
+    eprintln!("NMPC: velocity 1 m/s east for 8 s moved {moved:?}");
+    assert!(
+        moved.y > 4.0 && moved.x.abs() < 0.3 && moved.z.abs() < 0.3,
+        "{moved}"
+    );
+    let tilt = sim.x[ix::ROLL].abs().max(sim.x[ix::PITCH].abs());
+    assert!(tilt < 0.2, "tilt {tilt}");
+    assert_eq!(v.control_stats().active, 1, "the nonlinear MPC flew it");
+}
