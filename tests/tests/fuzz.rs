@@ -343,10 +343,11 @@ async fn unknown_command_ids_and_set_mode_get_a_command_ack() {
     });
     sock.send_to(&frame(245, 1, &m), to).await.unwrap();
     assert_eq!(raw_ack(&sock, 11).await, Some(0));
-    // SET_MODE to offboard: DENIED (2).
+    // SET_MODE to MANUAL (no sticks here): DENIED (2). (OFFBOARD is selectable while disarmed,
+    // as in PX4; armed without a setpoint stream it is TEMPORARILY_REJECTED: tests/offboard.rs.)
     #[allow(deprecated)]
     let m = MavMessage::SET_MODE(SET_MODE_DATA {
-        custom_mode: 6 << 16,
+        custom_mode: 1 << 16,
         target_system: 1,
         base_mode: MavModeFlag::MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
     });

@@ -287,8 +287,9 @@ async fn offboard_goto_velocity_loss_failsafe_against_truth() {
     c.wait_until(
         600.0,
         Duration::from_secs(20),
-        "offboard loss -> hold",
-        |c| c.px4_mode() == Some((4, 3)),
+        "offboard loss -> hold, with its STATUSTEXT",
+        // The HEARTBEAT with the new mode goes out before the texts: wait for both.
+        |c| c.px4_mode() == Some((4, 3)) && c.texts().concat().contains("offboard setpoints lost"),
     )
     .await
     .unwrap();
