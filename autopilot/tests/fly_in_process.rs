@@ -79,6 +79,38 @@ fn wp(seq: u16, east_m: f64, north_m: f64, alt_m: f32, hold_s: f32, radius_m: f3
     }
 }
 
+/// Fly-through, speed change, stop waypoint with a hold, then RTL (items 0..=4).
+fn square_with_rtl() -> Vec<RawItem> {
+    let speed = RawItem {
+        seq: 1,
+        frame: frame::MISSION,
+        command: cmd::CHANGE_SPEED,
+        current: 0,
+        autocontinue: 1,
+        params: [1.0, 1.0, -1.0, 0.0],
+        x: 0,
+        y: 0,
+        z: f32::NAN,
+    };
+    let rtl = RawItem {
+        seq: 4,
+        frame: frame::MISSION,
+        command: cmd::RTL,
+        params: [f32::NAN; 4],
+        z: 0.0,
+        x: 0,
+        y: 0,
+        ..speed
+    };
+    vec![
+        wp(0, 6.0, 0.0, 3.0, 0.0, 1.0),
+        speed,
+        wp(2, 6.0, 6.0, 3.0, 0.0, 1.0),
+        wp(3, 0.0, 6.0, 3.0, 1.0, 0.5),
+        rtl,
+    ]
+}
+
 #[test]
 fn takeoff_mission_rtl_land_disarm() {
     let mut v = Vehicle::new(ParamTable::new(), ORIGIN);
@@ -106,35 +138,7 @@ fn takeoff_mission_rtl_land_disarm() {
     );
 
     // Mission: fly-through, speed change, stop waypoint with hold, then RTL.
-    let speed = RawItem {
-        seq: 1,
-        frame: frame::MISSION,
-        command: cmd::CHANGE_SPEED,
-        current: 0,
-        autocontinue: 1,
-        params: [1.0, 1.0, -1.0, 0.0],
-        x: 0,
-        y: 0,
-        z: f32::NAN,
-    };
-    let rtl = RawItem {
-        seq: 4,
-        frame: frame::MISSION,
-        command: cmd::RTL,
-        params: [f32::NAN; 4],
-        z: 0.0,
-        x: 0,
-        y: 0,
-        ..speed
-    };
-    let mission = vec![
-        wp(0, 6.0, 0.0, 3.0, 0.0, 1.0),
-        speed,
-        wp(2, 6.0, 6.0, 3.0, 0.0, 1.0),
-        wp(3, 0.0, 6.0, 3.0, 1.0, 0.5),
-        rtl,
-    ];
-    v.store_mission(mission).unwrap();
+    v.store_mission(square_with_rtl()).unwrap();
     assert_eq!(v.mission_state(), MissionState::NotStarted);
     v.request(Request::SetMode(NavMode::Mission)).unwrap();
     let mut max_tilt = 0.0f64;
@@ -450,4 +454,64 @@ fn nonlinear_controller_flies_the_mission_when_selected_in_flight() {
         sim.x[ix::X],
         sim.x[ix::Y]
     );
+}
+
+/// Fly [`square_with_rtl`] from the ground with `first` selected and switch `MPC_CONTROLLER` to
+/// `second` after `switch_after_s`; returns the largest tilt (rad) and whether it ended disarmed.
+fn fly_square_switching(first: f64, second: f64, switch_after_s: f64) -> (f64, bool) {
+    let mut v = Vehicle::new(ParamTable::new(), ORIGIN);
+    let mut sim = Sim {
+        p: Params::nominal(),
+        x: State12::zeros(),
+        t_s: 0.0,
+    };
+    let mut notes = vec![];
+    v.params.set("MPC_CONTROLLER", first, true).unwrap();
+    run_until(&mut v, &mut sim, 0.5, &mut notes, |_, _| false);
+    v.store_mission(square_with_rtl()).unwrap();
+    v.request(Request::Arm).unwrap();
+    v.request(Request::SetMode(NavMode::Mission)).unwrap();
+    let mut max_tilt = 0.0f64;
+    let mut track =
+        |s: &Sim| max_tilt = max_tilt.max(s.x[ix::ROLL].abs()).max(s.x[ix::PITCH].abs());
+    run_until(&mut v, &mut sim, switch_after_s, &mut notes, |_, s| {
+        track(s);
+        false
+    });
+    v.params.set("MPC_CONTROLLER", second, true).unwrap();
+    let finished = run_until(&mut v, &mut sim, 120.0, &mut notes, |v, s| {
+        track(s);
+        !v.armed()
+    });
+    (max_tilt, finished)
+}
+
+/// Whichever moment of the mission the controller is switched at (taking off, on a leg, in a
+/// corner, braking at a stop waypoint, during the RTL), the vehicle stays upright and finishes.
+/// Alone, the cascade tilts at most 0.05 rad on this mission and the NMPC 0.18 rad. A transfer
+/// that slew-limited the rotors to 0.02 per period flipped the vehicle (2.5 rad) when the
+/// switch froze a large differential command of the cascade.
+fn switching_anywhere_in_the_mission_keeps_the_vehicle_upright(first: f64, second: f64) {
+    for i in 0..15 {
+        let at = 1.0 + 2.6 * i as f64;
+        let (tilt, finished) = fly_square_switching(first, second, at);
+        assert!(
+            finished,
+            "switch {first} -> {second} at {at} s: did not finish"
+        );
+        assert!(
+            tilt < 0.25,
+            "switch {first} -> {second} at {at} s: tilt {tilt}"
+        );
+    }
+}
+
+#[test]
+fn switching_to_the_nmpc_anywhere_in_the_mission_keeps_the_vehicle_upright() {
+    switching_anywhere_in_the_mission_keeps_the_vehicle_upright(0.0, 1.0);
+}
+
+#[test]
+fn switching_to_the_cascade_anywhere_in_the_mission_keeps_the_vehicle_upright() {
+    switching_anywhere_in_the_mission_keeps_the_vehicle_upright(1.0, 0.0);
 }

@@ -7,7 +7,8 @@ use nalgebra::Vector3;
 use quad_model::Input4;
 
 const TS: f64 = 0.1;
-const RATE: f64 = 0.02;
+/// The default transfer rate: one normal step of the cascade.
+const RATE: f64 = 0.25;
 
 /// Fly with the controller selected by `schedule(step)`; returns the commands and sources.
 fn fly_schedule(
@@ -137,6 +138,6 @@ fn switching_at_takeoff_is_bumpless() {
             "takeoff {first:?} -> {second:?}: transfer {len}, jump {during:.4}, raw {rawj:.4}"
         );
         assert!(during <= RATE * 1.02f64.powi(len as i32) + 1e-9);
-        assert!(rawj > 3.0 * RATE);
+        assert!(rawj > 1.5 * RATE);
     }
 }

@@ -889,18 +889,6 @@ impl Vehicle {
                 self.targets.push(stop_at(&cfg, p.pos_enu_m, None));
             }
         }
-        // The nonlinear MPC (real-time iterations) does not yet cope with the end of a stop leg
-        // flown exactly (the reference's velocity steps at the turn): under it, stop legs use the
-        // smooth chaser. Measured: the in-flight switch test tilted past 1 rad otherwise.
-        if self.params.get("MPC_CONTROLLER") >= 0.5 {
-            for t in self
-                .targets
-                .iter_mut()
-                .filter(|t| t.pass_radius_m.is_none())
-            {
-                t.follow_leg = false;
-            }
-        }
         if let Some(p) = self.planner.as_mut() {
             if self.last_control_s.is_some() {
                 let passed = p.advance(&self.targets, ts);

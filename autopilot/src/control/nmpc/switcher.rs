@@ -80,7 +80,11 @@ impl Default for SwitcherConfig {
             cascade: CascadeConfig::default(),
             nmpc: NmpcConfig::default(),
             observer_gain: 0.3,
-            transfer_rate_per_step: 0.02,
+            // One normal step: the cascade moves a rotor by up to about 0.25 per period in
+            // ordinary flight (0.37 on the letters). A tighter transfer is not gentler: at 0.02
+            // a switch that froze the cascade's large differential command took 15 periods to
+            // unwind it and flipped the vehicle (fly_in_process switching tests).
+            transfer_rate_per_step: 0.25,
             initial: ControllerKind::Linear,
             warm_start_iterations: 5,
         }
