@@ -64,9 +64,7 @@ fn nmpc_flies_the_letters_better_than_the_linear_cascade() {
         );
         assert!(nl.cross_track_rms_m < lin.cross_track_rms_m);
         assert!(nl.cross_track_max_m < lin.cross_track_max_m);
-        // The tuned cascade holds altitude to 0.1 mm RMS here; the NMPC to under 1 mm (it is
-        // not lower: see docs/nmpc.md).
-        assert!(nl.altitude_rms_m < 1e-3, "{}", nl.altitude_rms_m);
+        assert!(nl.altitude_rms_m < lin.altitude_rms_m);
         assert!(nl.u_range.0 >= 0.0 && nl.u_range.1 <= 1.5);
         assert_eq!(sw.stats().fallbacks, 0);
     }
@@ -82,9 +80,8 @@ fn nmpc_takes_the_2m_45deg_step_better_than_the_linear_cascade() {
     eprintln!("step: nmpc {nl:?} linear {lin:?} stats {:?}", sw.stats());
     let last = log.last().unwrap();
     assert!(nl.altitude_rms_m < lin.altitude_rms_m);
-    // The tuned cascade stays within 0.4 cm of the line; the NMPC within 1.5 cm (not closer:
-    // see docs/nmpc.md).
-    assert!(nl.cross_track_max_m < 0.015, "{}", nl.cross_track_max_m);
+    assert!(nl.cross_track_rms_m < lin.cross_track_rms_m);
+    assert!(nl.cross_track_max_m < lin.cross_track_max_m);
     assert!(nl.u_range.0 >= 0.0 && nl.u_range.1 <= 1.5);
     // Settled on the target after 20 s.
     assert!((last.x[ix::YAW] - std::f64::consts::FRAC_PI_4).abs() < 0.005);

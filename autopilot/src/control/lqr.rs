@@ -16,6 +16,10 @@ pub struct DareSolution {
 }
 
 /// Solve the DARE by fixed-point iteration to convergence; `None` if it does not converge.
+///
+/// Converged means the relative change per iteration fell below 1e-13, or stopped falling (for
+/// 200 iterations) below 1e-9: with large weights the round-off floor of the iteration sits
+/// near 1e-11 relative, and demanding 1e-13 there failed good designs.
 pub fn dare(
     a: &DMatrix<f64>,
     b: &DMatrix<f64>,
@@ -23,11 +27,17 @@ pub fn dare(
     r: &DMatrix<f64>,
 ) -> Option<DareSolution> {
     let mut p = q.clone();
+    let (mut best, mut stalled) = (f64::INFINITY, 0);
     for it in 1..=100_000 {
         let (next, _) = riccati_step(a, b, q, r, &p)?;
         let change = (&next - &p).amax() / next.amax().max(1.0);
         p = next;
-        if change < 1e-13 {
+        if change < best * 0.999 {
+            (best, stalled) = (change, 0);
+        } else {
+            stalled += 1;
+        }
+        if change < 1e-13 || (stalled >= 200 && best < 1e-9) {
             let (check, k) = riccati_step(a, b, q, r, &p)?;
             let residual = (&check - &p).amax();
             return Some(DareSolution {

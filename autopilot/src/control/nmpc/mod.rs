@@ -42,6 +42,15 @@ pub struct NmpcConfig {
     pub substeps: usize,
     /// Diagonal state weights in the model's state order (`quad_model::ix`).
     pub q_diag: [f64; 12],
+    /// Factor on the horizontal position weight across the path (1: isotropic). At every stage
+    /// the horizontal error is split along and across the path's direction there (the
+    /// reference's own motion, or, where it stands still, the way from the planned position to
+    /// it), and the across part weighs this many times more: the vehicle flies the line, as a
+    /// path-following (contouring) MPC does, instead of cutting it when that is cheaper.
+    pub cross_track_factor: f64,
+    /// The same split for the horizontal velocity weight: velocity across the path (for a
+    /// target that stands still, across the line of sight to it) weighs this many times more.
+    pub cross_velocity_factor: f64,
     /// Weight on each rotor's deviation from the (disturbance-corrected) hover input.
     pub r: f64,
     /// Weight on the change of each rotor input from one period to the next (including from the
@@ -81,17 +90,21 @@ impl Default for NmpcConfig {
         q[quad_model::ix::ROLL] = 5.0;
         q[quad_model::ix::PITCH] = 5.0;
         q[quad_model::ix::YAW] = 5.0;
-        q[quad_model::ix::VX] = 300.0;
-        q[quad_model::ix::VY] = 300.0;
-        q[quad_model::ix::VZ] = 300.0;
+        q[quad_model::ix::VX] = 600.0;
+        q[quad_model::ix::VY] = 600.0;
+        q[quad_model::ix::VZ] = 10000.0;
         q[quad_model::ix::X] = 1000.0;
         q[quad_model::ix::Y] = 1000.0;
-        q[quad_model::ix::Z] = 10000.0;
+        // Altitude weighs 300 times the horizontal position (the seed weights z five times):
+        // with the rotors' authority mostly vertical, this is what holds it to a few 0.1 mm.
+        q[quad_model::ix::Z] = 300000.0;
         Self {
             ts_s: 0.1,
             horizon: 20,
             substeps: 1,
             q_diag: q,
+            cross_track_factor: 10.0,
+            cross_velocity_factor: 10.0,
             r: 1.0,
             r_rate: 1.0,
             terminal_scale: 1.0,

@@ -59,6 +59,10 @@ pub struct Nmpc {
     /// nzval positions of -J_x (pattern order) for stage k at `k * pattern.x.len()`.
     slot_jx: Vec<usize>,
     slot_ju: Vec<usize>,
+    /// Values of P in CSC order; the horizontal position block is updated each period.
+    p_nz: Vec<f64>,
+    /// nzval positions of (x,x), (y,y), (x,y), (vx,vx), (vy,vy), (vx,vy) of stage k at `6 k`.
+    slot_pxy: Vec<usize>,
     q: Vec<f64>,
     b: Vec<f64>,
     p_term: SMatrix<f64, NX, NX>,
@@ -92,8 +96,14 @@ impl Nmpc {
                 "time_limit_s must be in (0, ts_s)".into(),
             ));
         }
-        if c.q_diag.iter().any(|&w| w < 0.0) || c.r <= 0.0 || c.r_rate < 0.0 {
-            return Err(NmpcError::Config("weights must be >= 0, r > 0".into()));
+        if c.q_diag.iter().any(|&w| w < 0.0)
+            || c.r <= 0.0
+            || c.r_rate < 0.0
+            || !(c.cross_track_factor >= 1.0 && c.cross_velocity_factor >= 1.0)
+        {
+            return Err(NmpcError::Config(
+                "weights must be >= 0, r > 0, cross factors >= 1".into(),
+            ));
         }
         if let Some(lim) = c.tilt_limit_rad {
             if lim <= 0.0 {
@@ -134,10 +144,20 @@ impl Nmpc {
         // Cost (upper triangle).
         let nv = layout.n_var();
         let mut pb = CscBuilder::default();
+        let mut h_xy = Vec::with_capacity(6 * n);
         for k in 0..n {
-            for i in 0..NX {
+            let mut diag = [0; NX];
+            for (i, h) in diag.iter_mut().enumerate() {
                 // Keep every diagonal entry structurally present, even for zero weights.
-                pb.push(layout.x(k) + i, layout.x(k) + i, c.q_diag[i]);
+                *h = pb.push(layout.x(k) + i, layout.x(k) + i, c.q_diag[i]);
+            }
+            // The across-path weighting couples x and y, vx and vy (upper triangle).
+            for (a, b) in [(ix::X, ix::Y), (ix::VX, ix::VY)] {
+                h_xy.extend([
+                    diag[a],
+                    diag[b],
+                    pb.push(layout.x(k) + a, layout.x(k) + b, 0.0),
+                ]);
             }
             for i in 0..NU {
                 let mut d = c.r + c.r_rate;
@@ -160,7 +180,10 @@ impl Nmpc {
                 pb.push(layout.s(k), layout.s(k), c.tilt_slack_weights.1);
             }
         }
-        let (p_mat, _) = pb.build(nv, nv);
+        let (p_mat, p_slots) = pb.build(nv, nv);
+        // Per stage: slots of (x,x), (y,y), (x,y).
+        let slot_pxy = h_xy.iter().map(|&h| p_slots[h]).collect();
+        let p_nz = p_mat.nzval.clone();
 
         // Constraints.
         let m_rows = layout.n_eq() + layout.n_ineq();
@@ -246,6 +269,8 @@ impl Nmpc {
             a_nz,
             slot_jx,
             slot_ju,
+            p_nz,
+            slot_pxy,
             q,
             b,
             p_term,
@@ -417,7 +442,14 @@ impl Nmpc {
                     yaw_rad: 0.0,
                 })
         };
-        let c = &self.config;
+        // Direction of the path at stage k: the reference's own motion there, if it moves.
+        let reference_dir = |k: usize| -> Option<nalgebra::Vector2<f64>> {
+            let (ka, kb) = if k == 0 { (0, 1) } else { (k - 1, k + 1) };
+            let d = (refs(kb).pos_enu_m - refs(ka).pos_enu_m).xy();
+            d.try_normalize(1e-6 * (kb - ka) as f64)
+        };
+        let c = self.config.clone();
+        let c = &c;
         let hover = (params.mass_kg * params.g_m_s2 - f[2]) / (4.0 * params.k_f_n);
         let u_ref = hover.clamp(params.u_min, params.u_max);
         for k in 0..=n {
@@ -437,6 +469,11 @@ impl Nmpc {
             if k < n {
                 for i in 0..NX {
                     self.q[xo + i] = -c.q_diag[i] * xr[i];
+                }
+                for (pair, a, b) in [(0, ix::X, ix::Y), (1, ix::VX, ix::VY)] {
+                    let w = self.xy_weight(k, pair, &xr, reference_dir(k));
+                    self.q[xo + a] = -(w[(0, 0)] * xr[a] + w[(0, 1)] * xr[b]);
+                    self.q[xo + b] = -(w[(1, 0)] * xr[a] + w[(1, 1)] * xr[b]);
                 }
                 let uo = self.layout.u(k);
                 for i in 0..NU {
@@ -475,7 +512,8 @@ impl Nmpc {
         }
 
         // Data updates keep the structure; they cannot fail with the settings of `new`.
-        let ok = self.solver.update_A(&self.a_nz).is_ok()
+        let ok = self.solver.update_P(&self.p_nz).is_ok()
+            && self.solver.update_A(&self.a_nz).is_ok()
             && self.solver.update_q(&self.q).is_ok()
             && self.solver.update_b(&self.b).is_ok();
         self.prepared = ok;
@@ -562,6 +600,43 @@ impl Nmpc {
     ) -> NmpcOutput {
         self.prepare(reference, disturbance);
         self.feedback(now_s, x_est)
+    }
+
+    /// The horizontal position weight of stage k, written into P too: `q (d d')` along the
+    /// path direction `d` and `f q (I - d d')` across it. `d` is the reference's direction of
+    /// motion, or where it stands still the way from the planned position to it; with neither
+    /// (on the reference already) the weight is isotropic.
+    /// `pair` 0 is the position block (factor `cross_track_factor`), 1 the velocity block
+    /// (`cross_velocity_factor`).
+    fn xy_weight(
+        &mut self,
+        k: usize,
+        pair: usize,
+        xr: &State12,
+        moving: Option<nalgebra::Vector2<f64>>,
+    ) -> nalgebra::Matrix2<f64> {
+        let c = &self.config;
+        let (q, f) = if pair == 0 {
+            (c.q_diag[ix::X], c.cross_track_factor)
+        } else {
+            (c.q_diag[ix::VX], c.cross_velocity_factor)
+        };
+        let to_ref = || {
+            let planned = nalgebra::Vector2::new(self.xbar[k][ix::X], self.xbar[k][ix::Y]);
+            (nalgebra::Vector2::new(xr[ix::X], xr[ix::Y]) - planned).try_normalize(1e-3)
+        };
+        let w = match moving.or_else(to_ref) {
+            Some(d) if f > 1.0 => {
+                let along = d * d.transpose();
+                (along + (nalgebra::Matrix2::identity() - along) * f) * q
+            }
+            _ => nalgebra::Matrix2::identity() * q,
+        };
+        let s = &self.slot_pxy[6 * k + 3 * pair..6 * k + 3 * pair + 3];
+        self.p_nz[s[0]] = w[(0, 0)];
+        self.p_nz[s[1]] = w[(1, 1)];
+        self.p_nz[s[2]] = w[(0, 1)];
+        w
     }
 
     fn failed(&mut self, u: Input4, status: NmpcStatus, iterations: u32) -> NmpcOutput {
