@@ -77,7 +77,9 @@ pub struct NmpcConfig {
     /// Solver wall-time limit per QP, s; must be below the period. `None` only for offline
     /// evaluation (tests, figures): the result then does not depend on the machine's load.
     pub time_limit_s: Option<f64>,
-    /// Solver feasibility and gap tolerance.
+    /// Solver feasibility and gap tolerance. 1e-4 by default: along the letters it takes 2.6
+    /// interior-point iterations per step instead of 3.6 at 1e-6, and the flights' errors change
+    /// by under 0.03 mm (each period re-linearises and solves again anyway).
     pub tolerance: f64,
 }
 
@@ -115,7 +117,7 @@ impl Default for NmpcConfig {
             iterative_refinement: false,
             max_iter: 50,
             time_limit_s: Some(0.05),
-            tolerance: 1e-6,
+            tolerance: 1e-4,
         }
     }
 }
