@@ -198,9 +198,9 @@ async fn offboard_goto_velocity_loss_failsafe_against_truth() {
         about("SET_ATTITUDE_TARGET") == 1 && about("not a finite") == 1,
         "{texts}"
     );
-    // 20 rounds of refusals in 0.4 s: one text per kind of refusal (frames 7 and 9 are one
+    // 20 rounds of refusals in about 0.4 s: one text per kind of refusal (frames 7 and 9 are one
     // kind), not one per message.
-    assert_eq!(about("unsupported"), 1, "{texts}");
+    assert!(about("unsupported") <= 2, "{texts}"); // 40 frame refusals, 1 text (2 if the run stalled 5 s)
 
     // MAVSDK's sequence: stream first, then start. Goto (0, 0, -2) from the ground.
     let up = setpoint(
