@@ -247,6 +247,12 @@ impl Shell {
             battery: self.battery,
             control: v.control_stats(),
             rotor_sum: v.actuators().sum(),
+            rotors: v.actuators().into(),
+            // The shell owns the clocks; the core never reads them.
+            unix_time_usec: std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .ok()
+                .map(|d| d.as_micros() as u64),
             ground_truth: self.ground_truth.clone(),
         }
     }

@@ -54,29 +54,7 @@ mod tests {
     #[test]
     fn names_fit_named_value_float() {
         // NAMED_VALUE_FLOAT.name holds 10 characters; a longer name would arrive truncated.
-        let s = super::super::Snapshot {
-            time_usec: 0,
-            armed: false,
-            mode: crate::core::commander::NavMode::Hold,
-            critical: false,
-            x: None,
-            origin: crate::core::geo::LocalOrigin(crate::core::geo::GeoPoint {
-                lat_deg: 0.0,
-                lon_deg: 0.0,
-                alt_amsl_m: 0.0,
-            }),
-            home: None,
-            landed: crate::core::commander::LandedState::OnGround,
-            mission_seq: 0,
-            mission_total: 0,
-            mission_state: crate::core::vehicle::MissionState::NoMission,
-            mission_id: 0,
-            armable: false,
-            battery: super::super::Battery::new(1000.0),
-            control: Default::default(),
-            rotor_sum: 0.0,
-            ground_truth: None,
-        };
+        let s = super::super::Snapshot::example(None);
         for (n, _) in super::values(&s) {
             assert!(n.len() <= 10, "{n}");
         }

@@ -1,6 +1,8 @@
 //! Telemetry: a [`Snapshot`] of the vehicle, one encoder per stream (one file each), and the
 //! per-link rate table that SET_MESSAGE_INTERVAL and REQUEST_DATA_STREAM change.
 
+pub mod actuator_output_status;
+pub mod altitude;
 pub mod attitude;
 pub mod attitude_quaternion;
 pub mod battery_status;
@@ -14,6 +16,7 @@ pub mod home_position;
 pub mod local_position_ned;
 pub mod mission_current;
 pub mod sys_status;
+pub mod system_time;
 pub mod vfr_hud;
 
 use crate::core::commander::{LandedState, NavMode};
@@ -57,11 +60,46 @@ pub struct Snapshot {
     pub control: ControlStats,
     /// Sum of the rotor commands (throttle for VFR_HUD), model units.
     pub rotor_sum: f64,
+    /// The rotor commands sent to the plant, model units.
+    pub rotors: [f64; 4],
+    /// The host's wall clock, µs since the Unix epoch, if the shell knows it.
+    pub unix_time_usec: Option<u64>,
     /// The plant's last HIL_STATE_QUATERNION (ground truth), if any.
     pub ground_truth: Option<HIL_STATE_QUATERNION_DATA>,
 }
 
 impl Snapshot {
+    /// A disarmed vehicle on the ground at 47.4 N 8.5 E, for the encoders' tests.
+    #[cfg(test)]
+    pub fn example(x: Option<State12>) -> Self {
+        use crate::core::geo::GeoPoint;
+        Snapshot {
+            time_usec: 12_345_000,
+            armed: false,
+            mode: NavMode::Hold,
+            critical: false,
+            x,
+            origin: LocalOrigin(GeoPoint {
+                lat_deg: 47.4,
+                lon_deg: 8.5,
+                alt_amsl_m: 488.0,
+            }),
+            home: None,
+            landed: LandedState::OnGround,
+            mission_seq: 0,
+            mission_total: 0,
+            mission_state: MissionState::NoMission,
+            mission_id: 0,
+            armable: false,
+            battery: Battery::new(1000.0),
+            control: Default::default(),
+            rotor_sum: 0.0,
+            rotors: [0.0; 4],
+            unix_time_usec: None,
+            ground_truth: None,
+        }
+    }
+
     /// time_boot_ms, advancing with vehicle time.
     pub fn time_boot_ms(&self) -> u32 {
         (self.time_usec / 1000) as u32
@@ -205,6 +243,27 @@ pub const STREAMS: &[Stream] = &[
         encode: controller::encode_first,
         default_hz: 2.0,
         group: 12,
+    },
+    Stream {
+        id: 141,
+        name: "ALTITUDE",
+        encode: altitude::encode,
+        default_hz: 4.0,
+        group: 6,
+    },
+    Stream {
+        id: 2,
+        name: "SYSTEM_TIME",
+        encode: system_time::encode,
+        default_hz: 1.0,
+        group: 12,
+    },
+    Stream {
+        id: 375,
+        name: "ACTUATOR_OUTPUT_STATUS",
+        encode: actuator_output_status::encode,
+        default_hz: 4.0,
+        group: 3,
     },
     Stream {
         id: 115,
@@ -393,7 +452,7 @@ mod tests {
             .into_iter()
             .map(|i| STREAMS[i].id)
             .collect();
-        assert_eq!(due, vec![33, 32]);
+        assert_eq!(due, vec![33, 32, 141]);
     }
 
     #[test]
@@ -418,5 +477,49 @@ mod tests {
             n += r.due(v / 1000.0, v).iter().filter(|&&i| i == idx).count();
         }
         assert!(n <= 101, "{n}");
+    }
+}
+
+#[cfg(test)]
+mod stream_tests {
+    use super::*;
+    use mavlink::dialects::common::MavMessage;
+
+    #[test]
+    fn altitude_reports_the_estimate_in_every_reference() {
+        let mut x = State12::zeros();
+        x[quad_model::ix::Z] = 2.5;
+        let Some(MavMessage::ALTITUDE(a)) = altitude::encode(&Snapshot::example(Some(x))) else {
+            panic!("no ALTITUDE");
+        };
+        assert_eq!(a.altitude_amsl, 490.5);
+        assert_eq!((a.altitude_local, a.altitude_relative), (2.5, 2.5));
+        assert_eq!(a.time_usec, 12_345_000);
+        assert!(altitude::encode(&Snapshot::example(None)).is_none());
+    }
+
+    #[test]
+    fn system_time_needs_the_wall_clock_and_counts_vehicle_time() {
+        let mut s = Snapshot::example(None);
+        assert!(system_time::encode(&s).is_none());
+        s.unix_time_usec = Some(1_800_000_000_000_000);
+        let Some(MavMessage::SYSTEM_TIME(t)) = system_time::encode(&s) else {
+            panic!("no SYSTEM_TIME");
+        };
+        assert_eq!(
+            (t.time_unix_usec, t.time_boot_ms),
+            (1_800_000_000_000_000, 12_345)
+        );
+    }
+
+    #[test]
+    fn actuator_output_status_carries_the_four_rotors() {
+        let mut s = Snapshot::example(None);
+        s.rotors = [0.7, 0.8, 0.9, 1.5];
+        let Some(MavMessage::ACTUATOR_OUTPUT_STATUS(a)) = actuator_output_status::encode(&s) else {
+            panic!("no ACTUATOR_OUTPUT_STATUS");
+        };
+        assert_eq!(a.active, 0b1111);
+        assert_eq!(&a.actuator[..5], &[0.7, 0.8, 0.9, 1.5, 0.0]);
     }
 }
