@@ -50,34 +50,16 @@ mod tests {
 
     #[test]
     fn the_reference_in_ned_while_armed() {
-        let mut s = Snapshot {
-            time_usec: 2_000_000,
-            armed: true,
-            mode: crate::core::commander::NavMode::Offboard,
-            critical: false,
-            x: None,
-            origin: crate::core::geo::LocalOrigin(crate::core::geo::GeoPoint {
-                lat_deg: 0.0,
-                lon_deg: 0.0,
-                alt_amsl_m: 0.0,
-            }),
-            home: None,
-            landed: crate::core::commander::LandedState::InAir,
-            mission_seq: 0,
-            mission_total: 0,
-            mission_state: crate::core::vehicle::MissionState::NoMission,
-            mission_id: 0,
-            armable: true,
-            battery: super::super::Battery::new(1000.0),
-            control: Default::default(),
-            rotor_sum: 0.0,
-            reference: Some(Planner {
-                pos_enu_m: Vector3::new(1.0, 2.0, 3.0),
-                vel_enu_m_s: Vector3::new(0.5, 0.0, -0.1),
-                yaw_rad: 0.0,
-            }),
-            ground_truth: None,
-        };
+        let mut s = Snapshot::example(None);
+        s.time_usec = 2_000_000;
+        s.armed = true;
+        s.mode = crate::core::commander::NavMode::Offboard;
+        s.landed = crate::core::commander::LandedState::InAir;
+        s.reference = Some(Planner {
+            pos_enu_m: Vector3::new(1.0, 2.0, 3.0),
+            vel_enu_m_s: Vector3::new(0.5, 0.0, -0.1),
+            yaw_rad: 0.0,
+        });
         let Some(MavMessage::POSITION_TARGET_LOCAL_NED(m)) = encode(&s) else {
             panic!()
         };
