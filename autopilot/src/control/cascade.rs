@@ -24,6 +24,9 @@ pub struct Diagnostics {
     pub steps: u64,
     /// Subsystem solves answered by the unconstrained shortcut.
     pub shortcut_count: u64,
+    /// Subsystem solves answered by the active-set certificate (the QP's optimum without a
+    /// clarabel call; counted under `StepPath::Qp` in `path`).
+    pub active_set_count: u64,
     /// Subsystem solves that fell back to saturated LQR.
     pub fallback_count: u64,
     /// Soft-constraint activations summed over all solves.
@@ -201,6 +204,9 @@ impl Cascade {
                     fallback = true;
                 }
                 StepPath::Qp(_) => {}
+            }
+            if out.active_set {
+                d.active_set_count += 1;
             }
             d.path[i] = Some(out.path);
             d.qp_iterations[i] = out.iterations;

@@ -4,6 +4,7 @@
 //! [`CascadeConfig`], then `step`ped every control period with the state estimate and the
 //! reference over the horizon) and its [`ControlOutput`].
 
+pub mod active_set;
 pub mod cascade;
 pub mod flight;
 pub mod invariant;

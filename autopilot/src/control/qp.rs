@@ -172,6 +172,16 @@ impl Qp {
     pub fn x(&self) -> &[f64] {
         &self.solver.solution.x
     }
+
+    /// Row multipliers of the last solve (`>= 0` on the inequality rows).
+    pub fn z(&self) -> &[f64] {
+        &self.solver.solution.z
+    }
+
+    /// Row slacks `b - Az` of the last solve (`>= 0` on the inequality rows).
+    pub fn s(&self) -> &[f64] {
+        &self.solver.solution.s
+    }
 }
 
 /// `max cᵀz s.t. Hz <= h` for the terminal-set computation (built fresh; setup-time only):

@@ -15,6 +15,7 @@
 //! a softening. Working in deltas also keeps the objective at the size of the tracking cost, so
 //! clarabel's relative gap tolerance means what it says.
 
+use super::active_set::ActiveSetSolver;
 use super::invariant::{lqr_constraint_set, maximal_invariant_set, InvariantSet};
 use super::lqr::dare;
 use super::polytope::{state_constraints, Polytope};
@@ -57,7 +58,8 @@ pub struct SubsystemSetup {
 pub enum StepPath {
     /// The unconstrained optimum met every constraint: no solver call.
     Shortcut,
-    /// The QP was solved.
+    /// The QP's optimum was used: certified on a warm active set (see [`super::active_set`]) or
+    /// solved by clarabel ([`SubsystemStep::active_set`] tells which).
     Qp(QpOutcome),
     /// The QP failed: saturated LQR.
     Fallback(QpOutcome),
@@ -72,8 +74,10 @@ pub struct SubsystemStep {
     pub path: StepPath,
     /// Number of active slacks in the solution.
     pub softened: u32,
-    /// Solver iterations (0 on the shortcut).
+    /// clarabel iterations (0 when clarabel was not called).
     pub iterations: u32,
+    /// True when the active-set certificate answered (no clarabel call).
+    pub active_set: bool,
 }
 
 /// One subsystem's controller.
@@ -91,6 +95,7 @@ pub struct SubsystemMpc {
     tilt: Option<(usize, f64, f64)>,
     targets: TargetMap,
     qp: Qp,
+    active: Option<ActiveSetSolver>,
     layout: Layout,
     q_vec: Vec<f64>,
     b_vec: Vec<f64>,
@@ -102,6 +107,8 @@ pub struct SubsystemMpc {
     ff: Vec<f64>,
     xpred: Vec<f64>,
     tmp: Vec<f64>,
+    /// Row margins along the unconstrained prediction, in the active-set solver's row order.
+    margins: Vec<f64>,
     /// When false the QP is always solved (for tests and the benchmark of the QP alone).
     pub shortcut_enabled: bool,
 }
@@ -123,6 +130,23 @@ struct Layout {
 impl Layout {
     fn x(&self, k: usize, i: usize) -> usize {
         k * self.n + i
+    }
+
+    /// The QP row of the active-set solver's row `i` (input, tilt, terminal order).
+    fn qp_row(&self, i: usize) -> usize {
+        let n = self.horizon;
+        let n_tilt = if self.row_term > self.row_tilt {
+            2 * n
+        } else {
+            0
+        };
+        if i < 2 * n {
+            self.row_u + 2 * (i % n) + i / n
+        } else if i < 2 * n + n_tilt {
+            self.row_tilt + 3 * (i % n) + (i - 2 * n) / n
+        } else {
+            self.row_term + (i - 2 * n - n_tilt)
+        }
     }
 }
 
@@ -184,6 +208,18 @@ impl SubsystemMpc {
         let mut qp = qp;
         qp.solve(&q_vec, &b_vec)
             .map_err(|e| ControlError::Qp(axis, e))?;
+        let active = ActiveSetSolver::new(
+            &ad,
+            &bd,
+            &setup.q_diag,
+            setup.r,
+            &sol.p,
+            &terminal.set.h,
+            tilt.map(|t| t.0),
+            setup.horizon,
+            SLACK_L1_REL * sol.p.amax().max(1.0),
+        );
+        let n_margins = active.as_ref().map_or(0, ActiveSetSolver::n_rows);
         let nodes = setup.horizon + 1;
         Ok(Self {
             setup: setup.clone(),
@@ -196,6 +232,7 @@ impl SubsystemMpc {
             tilt,
             targets,
             qp,
+            active,
             layout,
             q_vec,
             b_vec,
@@ -206,6 +243,7 @@ impl SubsystemMpc {
             ff: vec![0.0; setup.horizon],
             xpred: vec![0.0; nodes * n],
             tmp: vec![0.0; n],
+            margins: vec![0.0; n_margins],
             shortcut_enabled: true,
         })
     }
@@ -237,16 +275,33 @@ impl SubsystemMpc {
         self.targets.trajectory(r, d, &mut self.xr, &mut self.ur);
         self.reference_residuals(d);
         let n = self.n;
-        if self.shortcut_enabled && self.unconstrained(x0) {
-            return SubsystemStep {
-                w: self.ur[0] + self.ff[0] - dot_diff(&self.k, x0, &self.xr[..n]),
-                path: StepPath::Shortcut,
-                softened: 0,
-                iterations: 0,
-            };
+        let (lo, hi) = self.setup.axis.input_box();
+        if self.shortcut_enabled {
+            let met = self.unconstrained(x0);
+            let w_unc = self.ur[0] + self.ff[0] - dot_diff(&self.k, x0, &self.xr[..n]);
+            if met {
+                if let Some(a) = &mut self.active {
+                    a.clear_warm();
+                }
+                return SubsystemStep {
+                    w: w_unc,
+                    path: StepPath::Shortcut,
+                    softened: 0,
+                    iterations: 0,
+                    active_set: false,
+                };
+            }
+            if let Some(d0) = self.active.as_mut().and_then(|a| a.solve(&self.margins)) {
+                return SubsystemStep {
+                    w: (w_unc + d0).clamp(lo, hi),
+                    path: StepPath::Qp(QpOutcome::Optimal),
+                    softened: 0,
+                    iterations: 0,
+                    active_set: true,
+                };
+            }
         }
         self.fill_b(x0);
-        let (lo, hi) = self.setup.axis.input_box();
         let outcome = match self.qp.solve(&self.q_vec, &self.b_vec) {
             Ok(o) => o,
             Err(QpError::Setup(_) | QpError::Update(_)) => QpOutcome::Failed,
@@ -257,19 +312,36 @@ impl SubsystemMpc {
             let softened = (self.layout.s0..self.layout.n_vars)
                 .filter(|&i| z[i] > SLACK_ACTIVE)
                 .count() as u32;
+            let w = (self.ur[0] + z[self.layout.u0]).clamp(lo, hi);
+            if let Some(a) = &mut self.active {
+                if softened == 0 {
+                    let (l, dual, slack) = (self.layout, self.qp.z(), self.qp.s());
+                    a.set_warm(|i| {
+                        let row = l.qp_row(i);
+                        dual[row] > slack[row]
+                    });
+                } else {
+                    a.clear_warm();
+                }
+            }
             SubsystemStep {
-                w: (self.ur[0] + z[self.layout.u0]).clamp(lo, hi),
+                w,
                 path: StepPath::Qp(outcome),
                 softened,
                 iterations,
+                active_set: false,
             }
         } else {
             let w = (self.ur[0] - dot_diff(&self.k, x0, &self.xr[..n])).clamp(lo, hi);
+            if let Some(a) = &mut self.active {
+                a.clear_warm();
+            }
             SubsystemStep {
                 w,
                 path: StepPath::Fallback(outcome),
                 softened: 0,
                 iterations,
+                active_set: false,
             }
         }
     }
@@ -289,7 +361,8 @@ impl SubsystemMpc {
 
     /// The finite-horizon LQR in delta coordinates (stationary Riccati because P_N = P): affine
     /// terms backwards, then the prediction forwards. True when it meets every constraint, in
-    /// which case it is the QP's optimum (all slacks zero, every inequality inactive).
+    /// which case it is the QP's optimum (all slacks zero, every inequality inactive). Either
+    /// way it leaves every row's margin in `margins` for the active-set certificate.
     fn unconstrained(&mut self, x0: &[f64]) -> bool {
         let (n, big_n) = (self.n, self.setup.horizon);
         let s = self.setup.r + quad(&self.p, &self.b, &self.b, n);
@@ -320,11 +393,15 @@ impl SubsystemMpc {
         for ((p, x), r) in self.xpred[..n].iter_mut().zip(x0).zip(&self.xr[..n]) {
             *p = x - r;
         }
+        let has_margins = !self.margins.is_empty();
+        let mut ok = true;
         for k in 0..big_n {
             let du = self.ff[k] - dot(&self.k, &self.xpred[k * n..(k + 1) * n]);
             let w = du + self.ur[k];
-            if w < lo || w > hi {
-                return false;
+            ok &= w >= lo && w <= hi;
+            if has_margins {
+                self.margins[k] = hi - w;
+                self.margins[big_n + k] = w - lo;
             }
             for i in 0..n {
                 let ax: f64 = (0..n)
@@ -334,18 +411,25 @@ impl SubsystemMpc {
             }
             if let Some((ti, tlo, thi)) = self.tilt {
                 let t = self.xpred[(k + 1) * n + ti] + self.xr[(k + 1) * n + ti];
-                if t < tlo || t > thi {
-                    return false;
+                ok &= t >= tlo && t <= thi;
+                if has_margins {
+                    self.margins[2 * big_n + k] = thi - t;
+                    self.margins[3 * big_n + k] = t - tlo;
                 }
             }
         }
         let set = &self.terminal.set;
-        (0..set.n_rows()).all(|r| {
+        let term0 = if self.tilt.is_some() { 4 } else { 2 } * big_n;
+        for r in 0..set.n_rows() {
             let v: f64 = (0..n)
                 .map(|j| set.h[(r, j)] * self.xpred[big_n * n + j])
                 .sum();
-            v <= set.k[r]
-        })
+            ok &= v <= set.k[r];
+            if has_margins {
+                self.margins[term0 + r] = set.k[r] - v;
+            }
+        }
+        ok
     }
 
     /// The per-step part of b: initial delta, reference residuals, constraints shifted by the
