@@ -25,7 +25,7 @@
 use nalgebra::DMatrix;
 
 /// Active-set passes before handing over to clarabel.
-const MAX_PASSES: usize = 30;
+const MAX_PASSES: usize = 12;
 /// Passes that exchange every offending row at once; later passes change one row at a time.
 const FULL_EXCHANGE_PASSES: usize = 6;
 /// A margin above `-FEAS_TOL` counts as met (rad, rotor units, unit-normal facets).
@@ -364,6 +364,94 @@ impl ActiveSetSolver {
                 v -= c[p * cap + i] * lam[p];
             }
             lam[i] = v / c[i * cap + i];
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::control::flight::{fly, Plant};
+    use crate::control::subsystem::{StepPath, SubsystemMpc, SubsystemSetup};
+    use crate::control::trajectory::PolylineTrajectory;
+    use crate::control::{Cascade, CascadeConfig, RefPoint};
+    use nalgebra::Vector3;
+    use quad_model::{Axis, State12};
+
+    fn mpc(c: &CascadeConfig, axis: Axis, shortcuts: bool) -> SubsystemMpc {
+        let i = axis.index();
+        let mut m = SubsystemMpc::new(&SubsystemSetup {
+            axis,
+            ts_s: c.ts_s,
+            horizon: c.horizon,
+            q_diag: c.q_diag[i].clone(),
+            r: c.r[i],
+            terminal_input_margin: c.terminal_input_margin[i],
+            time_limit_s: 100.0,
+        })
+        .unwrap();
+        m.shortcut_enabled = shortcuts;
+        m
+    }
+
+    /// Along the letters (tilt limit binding on most x/y steps) the certified moves are
+    /// clarabel's, and clarabel is left with few steps: the count guards the speed-up
+    /// (measured 2 of 400 x and 13 of 400 y steps when it was introduced).
+    #[test]
+    fn certified_moves_equal_clarabel_along_the_letters() {
+        let config = CascadeConfig {
+            solver_time_fraction: 1000.0,
+            ..CascadeConfig::default()
+        };
+        let (ts, n) = (config.ts_s, config.horizon);
+        let path = PolylineTrajectory::letters(40.0);
+        let reference = move |t: f64| {
+            let (x, y) = path.position(t);
+            RefPoint {
+                pos_enu_m: Vector3::new(x, y, (t / 40.0).min(1.0)),
+                yaw_rad: 0.0,
+            }
+        };
+        let mut cascade = Cascade::new(&config).unwrap();
+        let log = fly(
+            &mut cascade,
+            &Plant::default(),
+            State12::zeros(),
+            40.0,
+            true,
+            &reference,
+        );
+        for axis in [Axis::X, Axis::Y] {
+            let (mut fast, mut qp) = (mpc(&config, axis, true), mpc(&config, axis, false));
+            let (mut certified, mut clarabel) = (0, 0);
+            for (x, &t) in log.x.iter().zip(&log.t_s) {
+                let x0: Vec<f64> = axis.states().iter().map(|&s| x[s]).collect();
+                let r: Vec<f64> = (0..=n)
+                    .map(|k| reference(t + k as f64 * ts).pos_enu_m[axis.index()])
+                    .collect();
+                let a = fast.step(&x0, &r, 0.0);
+                let b = qp.step(&x0, &r, 0.0);
+                assert!(matches!(b.path, StepPath::Qp(_)), "{axis:?} at {t}: {b:?}");
+                if a.active_set {
+                    certified += 1;
+                    assert!(
+                        (a.w - b.w).abs() < 1e-5,
+                        "{axis:?} at {t} s: certified {} vs clarabel {}",
+                        a.w,
+                        b.w
+                    );
+                } else if a.path != StepPath::Shortcut {
+                    clarabel += 1;
+                }
+            }
+            assert!(
+                certified >= 150,
+                "{axis:?}: only {certified} certified steps"
+            );
+            assert!(
+                clarabel <= log.x.len() / 10,
+                "{axis:?}: clarabel ran on {clarabel} of {} steps",
+                log.x.len()
+            );
         }
     }
 }
