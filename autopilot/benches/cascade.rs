@@ -1,11 +1,13 @@
 //! Criterion benches of the linear MPC: one cascade step (four subsystems, N = 50) along the
-//! letters flight, and each subsystem QP alone (shortcut off). After criterion's own report a
-//! per-call pass prints median / p99 / max for `docs/performance.md`.
+//! letters flight, each subsystem MPC with its shortcuts (unconstrained, active-set certificate)
+//! and each subsystem QP alone (shortcuts off: clarabel every step). After criterion's own report
+//! a per-call pass prints median / p99 / max, path counts and clarabel's iterations for
+//! `docs/performance.md`.
 //!
 //! Run: `cargo bench -p autopilot --bench cascade`
 
 use autopilot::control::flight::{fly, Plant};
-use autopilot::control::subsystem::{SubsystemMpc, SubsystemSetup};
+use autopilot::control::subsystem::{StepPath, SubsystemMpc, SubsystemSetup};
 use autopilot::control::trajectory::PolylineTrajectory;
 use autopilot::control::{Cascade, CascadeConfig, RefPoint};
 use criterion::{criterion_group, criterion_main, Criterion};
@@ -115,6 +117,19 @@ fn benches(c: &mut Criterion) {
             black_box(cascade.step(i as f64 * 0.1, &rec.states[i], &rec.windows[i]))
         })
     });
+    for axis in [Axis::X, Axis::Y] {
+        let mut mpc = subsystem(axis);
+        mpc.shortcut_enabled = true;
+        let inputs = axis_inputs(&rec, axis);
+        let mut k = 0;
+        c.bench_function(&format!("mpc_{axis:?}").to_lowercase(), |b| {
+            b.iter(|| {
+                let (x0, r) = &inputs[k % inputs.len()];
+                k += 1;
+                black_box(mpc.step(x0, r, 0.0))
+            })
+        });
+    }
     for axis in Axis::ALL {
         let mut mpc = subsystem(axis);
         let inputs = axis_inputs(&rec, axis);
@@ -141,18 +156,53 @@ fn benches(c: &mut Criterion) {
         }
     }
     percentiles("cascade step (4 axes, shortcut on)", ns);
+    let d = cascade.diagnostics();
+    println!(
+        "\n{} subsystem solves: {} unconstrained shortcut, {} active-set certificate, {} clarabel \
+         ({} fallbacks)\n",
+        4 * d.steps,
+        d.shortcut_count,
+        d.active_set_count,
+        4 * d.steps - d.shortcut_count - d.active_set_count,
+        d.fallback_count
+    );
+    for axis in Axis::ALL {
+        let mut mpc = subsystem(axis);
+        mpc.shortcut_enabled = true;
+        let inputs = axis_inputs(&rec, axis);
+        let mut ns = Vec::new();
+        let mut clarabel = 0;
+        for _ in 0..5 {
+            for (x0, r) in &inputs {
+                let t0 = Instant::now();
+                let out = black_box(mpc.step(x0, r, 0.0));
+                ns.push(t0.elapsed().as_nanos() as f64);
+                clarabel += usize::from(!out.active_set && out.path != StepPath::Shortcut);
+            }
+        }
+        percentiles(
+            &format!("{axis:?} MPC, shortcuts on ({clarabel} clarabel calls)"),
+            ns,
+        );
+    }
     for axis in Axis::ALL {
         let mut mpc = subsystem(axis);
         let inputs = axis_inputs(&rec, axis);
         let mut ns = Vec::new();
+        let mut iterations = Vec::new();
         for _ in 0..5 {
             for (x0, r) in &inputs {
                 let t0 = Instant::now();
-                black_box(mpc.step(x0, r, 0.0));
+                let out = black_box(mpc.step(x0, r, 0.0));
                 ns.push(t0.elapsed().as_nanos() as f64);
+                iterations.push(out.iterations);
             }
         }
-        percentiles(&format!("{axis:?} QP alone (shortcut off)"), ns);
+        let mean_it = iterations.iter().sum::<u32>() as f64 / iterations.len() as f64;
+        percentiles(
+            &format!("{axis:?} QP alone (shortcut off, {mean_it:.1} iterations)"),
+            ns,
+        );
     }
 }
 

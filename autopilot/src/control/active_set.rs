@@ -184,11 +184,23 @@ impl ActiveSetSolver {
     pub fn solve(&mut self, r: &[f64]) -> Option<f64> {
         debug_assert_eq!(r.len(), self.m);
         self.last_passes = 0;
+        // the warm guess first; where it cycles, a cold start from the violated rows often
+        // does not (a corner of the letters changes the set more than one stage's shift)
+        self.attempt(r, true).or_else(|| {
+            if self.warm.is_empty() {
+                None
+            } else {
+                self.attempt(r, false)
+            }
+        })
+    }
+
+    fn attempt(&mut self, r: &[f64], use_warm: bool) -> Option<f64> {
         // guess: the last step's set one stage on, or (without one) what the unconstrained
         // optimum violates
         self.in_set.iter_mut().for_each(|v| *v = false);
         self.active.clear();
-        for idx in 0..self.warm.len() {
+        for idx in 0..if use_warm { self.warm.len() } else { 0 } {
             let i = self.warm[idx];
             let shifted = match self.stage(i) {
                 Some(0) => None,
@@ -207,7 +219,7 @@ impl ActiveSetSolver {
             }
         }
         for pass in 1..=MAX_PASSES {
-            self.last_passes = pass as u32;
+            self.last_passes += 1;
             self.factor_and_solve(r);
             let k = self.active.len();
             // margins at the candidate: r + S_{:,A} λ_A
