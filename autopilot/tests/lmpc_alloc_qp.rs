@@ -1,0 +1,105 @@
+//! The clarabel path of `Cascade::step` must not allocate either: with the shortcuts off (no
+//! unconstrained shortcut, no active-set certificate) every subsystem QP goes to clarabel, which
+//! `lmpc_alloc.rs` now rarely sees along the letters. (Its own test binary, so no other test's
+//! allocations are counted.)
+//!
+//! One exception we cannot remove from outside: clarabel 0.11's `solve` resets its internal
+//! timer tree and re-inserts one `HashMap` entry (`Timers::start_as_current`), one small
+//! allocation per solver call. So: zero allocations on steps where every axis took the
+//! shortcut, and at most one per QP actually solved otherwise.
+
+use autopilot::control::trajectory::PolylineTrajectory;
+use autopilot::control::{Cascade, CascadeConfig, RefPoint, StepPath};
+use nalgebra::Vector3;
+use quad_model::{rk4_step, Params, State12};
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+
+struct Counting;
+
+static COUNTING: AtomicBool = AtomicBool::new(false);
+static ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        if COUNTING.load(Ordering::Relaxed) {
+            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        }
+        System.alloc(layout)
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        System.dealloc(ptr, layout)
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        if COUNTING.load(Ordering::Relaxed) {
+            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        }
+        System.realloc(ptr, layout, new_size)
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+#[test]
+fn cascade_step_with_every_qp_on_clarabel_does_not_allocate() {
+    let config = CascadeConfig {
+        solver_time_fraction: 100.0,
+        ..CascadeConfig::default()
+    };
+    let mut cascade = Cascade::new(&config).unwrap();
+    cascade.set_shortcut(false);
+    let path = PolylineTrajectory::letters(40.0);
+    let p = Params::nominal();
+    let n = config.horizon;
+    let ts = config.ts_s;
+    let mut refs = vec![
+        RefPoint {
+            pos_enu_m: Vector3::zeros(),
+            yaw_rad: 0.0
+        };
+        n + 1
+    ];
+    let mut x = State12::zeros();
+    cascade.reset(&x);
+    let mut solves = 0;
+    let mut allocating_steps = Vec::new();
+    for k in 0..100 {
+        let t = k as f64 * ts;
+        for (j, r) in refs.iter_mut().enumerate() {
+            let (px, py) = path.position(t + j as f64 * ts);
+            *r = RefPoint {
+                pos_enu_m: Vector3::new(px, py, ((t + j as f64 * ts) / 40.0).min(1.0)),
+                yaw_rad: 0.0,
+            };
+        }
+        ALLOCATIONS.store(0, Ordering::Relaxed);
+        COUNTING.store(true, Ordering::Relaxed);
+        let out = cascade.step(t, &x, &refs);
+        COUNTING.store(false, Ordering::Relaxed);
+        let count = ALLOCATIONS.load(Ordering::Relaxed);
+        let diag = cascade.diagnostics();
+        let step_solves = diag
+            .path
+            .iter()
+            .flatten()
+            .filter(|p| matches!(p, StepPath::Qp(_) | StepPath::Fallback(_)))
+            .count() as u64;
+        solves += step_solves;
+        // clarabel's one timer entry per solve, nothing else
+        if count > step_solves {
+            allocating_steps.push((k, count, step_solves));
+        }
+        for _ in 0..100 {
+            x = rk4_step(&p, &x, &out.u, &Vector3::zeros(), ts / 100.0);
+        }
+    }
+    assert_eq!(solves, 400, "every axis solved its QP on every step");
+    assert_eq!(cascade.diagnostics().active_set_count, 0);
+    assert!(
+        allocating_steps.is_empty(),
+        "{} of 100 steps allocated beyond the solver's timer entry, first (step, allocations, solves): {:?}",
+        allocating_steps.len(),
+        allocating_steps.first()
+    );
+}
