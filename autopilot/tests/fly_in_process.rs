@@ -3,66 +3,16 @@
 //! simulated truth.
 
 use autopilot::core::commander::{NavMode, State};
-use autopilot::core::geo::{GeoPoint, LocalOrigin};
+use autopilot::core::geo::LocalOrigin;
 use autopilot::core::mission::item::{cmd, frame};
 use autopilot::core::mission::RawItem;
 use autopilot::core::vehicle::{MissionState, Note, Request, Vehicle};
 use autopilot::params::ParamTable;
 use nalgebra::Vector3;
-use quad_model::{ix, rk4_step, Params, State12};
+use quad_model::ix;
 
-const ORIGIN: GeoPoint = GeoPoint {
-    lat_deg: 47.397742,
-    lon_deg: 8.545594,
-    alt_amsl_m: 488.0,
-};
-
-/// A plant with a flat ground at z = 0, stepped at 1 kHz, sampled every 10 ms.
-struct Sim {
-    p: Params,
-    x: State12,
-    t_s: f64,
-}
-
-impl Sim {
-    fn step_10ms(&mut self, u: &quad_model::Input4) {
-        for _ in 0..10 {
-            self.x = rk4_step(&self.p, &self.x, u, &Vector3::zeros(), 0.001);
-            if self.x[ix::Z] <= 0.0 {
-                self.x[ix::Z] = 0.0;
-                if self.x[ix::VZ] < 0.0 {
-                    self.x[ix::VZ] = 0.0;
-                }
-                for k in [ix::VX, ix::VY, ix::WX, ix::WY, ix::WZ, ix::ROLL, ix::PITCH] {
-                    self.x[k] = 0.0;
-                }
-            }
-        }
-        self.t_s += 0.01;
-    }
-}
-
-fn run_until(
-    v: &mut Vehicle,
-    sim: &mut Sim,
-    max_s: f64,
-    notes: &mut Vec<Note>,
-    mut done: impl FnMut(&Vehicle, &Sim) -> bool,
-) -> bool {
-    let end = sim.t_s + max_s;
-    while sim.t_s < end {
-        if v.on_state(sim.t_s, sim.x) {
-            v.control_step();
-        }
-        notes.extend(v.take_notes());
-        let u = v.actuators();
-        sim.step_10ms(&u);
-        if done(v, sim) {
-            return true;
-        }
-    }
-    false
-}
+mod common;
+use common::{run_until, Sim, ORIGIN};
 
 fn wp(seq: u16, east_m: f64, north_m: f64, alt_m: f32, hold_s: f32, radius_m: f32) -> RawItem {
     let g = LocalOrigin(ORIGIN).to_geo(&Vector3::new(east_m, north_m, 0.0));
@@ -114,11 +64,7 @@ fn square_with_rtl() -> Vec<RawItem> {
 #[test]
 fn takeoff_mission_rtl_land_disarm() {
     let mut v = Vehicle::new(ParamTable::new(), ORIGIN);
-    let mut sim = Sim {
-        p: Params::nominal(),
-        x: State12::zeros(),
-        t_s: 0.0,
-    };
+    let mut sim = Sim::new();
     let mut notes = vec![];
     run_until(&mut v, &mut sim, 0.5, &mut notes, |_, _| false);
     assert!(v.prearm().armable(), "{:?}", v.prearm().check());
@@ -184,11 +130,7 @@ fn takeoff_mission_rtl_land_disarm() {
 #[test]
 fn mission_from_the_ground_takes_off_first_and_land_item_disarms() {
     let mut v = Vehicle::new(ParamTable::new(), ORIGIN);
-    let mut sim = Sim {
-        p: Params::nominal(),
-        x: State12::zeros(),
-        t_s: 0.0,
-    };
+    let mut sim = Sim::new();
     let mut notes = vec![];
     run_until(&mut v, &mut sim, 0.2, &mut notes, |_, _| false);
     let land = RawItem {
@@ -221,11 +163,7 @@ fn mission_from_the_ground_takes_off_first_and_land_item_disarms() {
 #[test]
 fn disarm_in_air_is_refused_and_motors_stay_on() {
     let mut v = Vehicle::new(ParamTable::new(), ORIGIN);
-    let mut sim = Sim {
-        p: Params::nominal(),
-        x: State12::zeros(),
-        t_s: 0.0,
-    };
+    let mut sim = Sim::new();
     let mut notes = vec![];
     run_until(&mut v, &mut sim, 0.2, &mut notes, |_, _| false);
     v.request(Request::Arm).unwrap();
@@ -251,11 +189,7 @@ fn gcs_link_loss_during_a_mission_follows_nav_dll_act() {
         let mut params = ParamTable::new();
         params.set("NAV_DLL_ACT", act, false).unwrap();
         let mut v = Vehicle::new(params, ORIGIN);
-        let mut sim = Sim {
-            p: Params::nominal(),
-            x: State12::zeros(),
-            t_s: 0.0,
-        };
+        let mut sim = Sim::new();
         let mut notes = vec![];
         run_until(&mut v, &mut sim, 0.2, &mut notes, |_, _| false);
         v.store_mission(vec![
@@ -282,11 +216,7 @@ fn gcs_link_loss_during_a_mission_follows_nav_dll_act() {
 #[test]
 fn plant_link_loss_stops_commanding() {
     let mut v = Vehicle::new(ParamTable::new(), ORIGIN);
-    let mut sim = Sim {
-        p: Params::nominal(),
-        x: State12::zeros(),
-        t_s: 0.0,
-    };
+    let mut sim = Sim::new();
     let mut notes = vec![];
     run_until(&mut v, &mut sim, 0.2, &mut notes, |_, _| false);
     v.request(Request::Arm).unwrap();
@@ -310,11 +240,7 @@ fn plant_link_loss_stops_commanding() {
 #[test]
 fn weight_change_in_flight_rebuilds_off_the_loop_and_keeps_flying() {
     let mut v = Vehicle::new(ParamTable::new(), ORIGIN);
-    let mut sim = Sim {
-        p: Params::nominal(),
-        x: State12::zeros(),
-        t_s: 0.0,
-    };
+    let mut sim = Sim::new();
     let mut notes = vec![];
     run_until(&mut v, &mut sim, 0.2, &mut notes, |_, _| false);
     v.request(Request::Arm).unwrap();
@@ -349,11 +275,7 @@ fn tiny_acceptance_radius_fly_through_corners_complete() {
     // The letters mission's style: fly-through corners with a 1 cm radius at a slow speed. A
     // vehicle that misses a corner by a few cm must still be counted past it (closest approach).
     let mut v = Vehicle::new(ParamTable::new(), ORIGIN);
-    let mut sim = Sim {
-        p: Params::nominal(),
-        x: State12::zeros(),
-        t_s: 0.0,
-    };
+    let mut sim = Sim::new();
     let mut notes = vec![];
     run_until(&mut v, &mut sim, 0.2, &mut notes, |_, _| false);
     let corners = [
@@ -409,11 +331,7 @@ fn tiny_acceptance_radius_fly_through_corners_complete() {
 #[test]
 fn nonlinear_controller_flies_the_mission_when_selected_in_flight() {
     let mut v = Vehicle::new(ParamTable::new(), ORIGIN);
-    let mut sim = Sim {
-        p: Params::nominal(),
-        x: State12::zeros(),
-        t_s: 0.0,
-    };
+    let mut sim = Sim::new();
     let mut notes = vec![];
     run_until(&mut v, &mut sim, 0.2, &mut notes, |_, _| false);
     let land = RawItem {
@@ -460,11 +378,7 @@ fn nonlinear_controller_flies_the_mission_when_selected_in_flight() {
 /// `second` after `switch_after_s`; returns the largest tilt (rad) and whether it ended disarmed.
 fn fly_square_switching(first: f64, second: f64, switch_after_s: f64) -> (f64, bool) {
     let mut v = Vehicle::new(ParamTable::new(), ORIGIN);
-    let mut sim = Sim {
-        p: Params::nominal(),
-        x: State12::zeros(),
-        t_s: 0.0,
-    };
+    let mut sim = Sim::new();
     let mut notes = vec![];
     v.params.set("MPC_CONTROLLER", first, true).unwrap();
     run_until(&mut v, &mut sim, 0.5, &mut notes, |_, _| false);

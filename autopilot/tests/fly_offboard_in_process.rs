@@ -4,44 +4,14 @@
 //! 2 m; plus the stream-loss failsafe. Setpoints are fed at MAVSDK's 20 Hz of vehicle time.
 
 use autopilot::core::commander::{Denied, NavMode, State};
-use autopilot::core::geo::GeoPoint;
 use autopilot::core::offboard::{frame, mask, parse_local, Command, LocalFields};
 use autopilot::core::vehicle::{Note, Request, Vehicle};
 use autopilot::params::ParamTable;
 use nalgebra::Vector3;
-use quad_model::{ix, rk4_step, Params, State12};
+use quad_model::ix;
 
-const ORIGIN: GeoPoint = GeoPoint {
-    lat_deg: 47.397742,
-    lon_deg: 8.545594,
-    alt_amsl_m: 488.0,
-};
-
-/// A plant with a flat ground at z = 0, stepped at 1 kHz, sampled every 10 ms.
-struct Sim {
-    p: Params,
-    x: State12,
-    t_s: f64,
-}
-
-impl Sim {
-    fn step_10ms(&mut self, u: &quad_model::Input4) {
-        for _ in 0..10 {
-            self.x = rk4_step(&self.p, &self.x, u, &Vector3::zeros(), 0.001);
-            if self.x[ix::Z] <= 0.0 {
-                self.x[ix::Z] = 0.0;
-                self.x[ix::VZ] = self.x[ix::VZ].max(0.0);
-                for k in [ix::VX, ix::VY, ix::WX, ix::WY, ix::WZ, ix::ROLL, ix::PITCH] {
-                    self.x[k] = 0.0;
-                }
-            }
-        }
-        self.t_s += 0.01;
-    }
-    fn pos_ned(&self) -> Vector3<f64> {
-        Vector3::new(self.x[ix::Y], self.x[ix::X], -self.x[ix::Z])
-    }
-}
+mod common;
+use common::{run_with, Sim, ORIGIN};
 
 /// Run, sending `sp` (when Some) every 50 ms of vehicle time, until `done` or `max_s`.
 fn run_until(
@@ -50,26 +20,14 @@ fn run_until(
     sp: Option<Command>,
     max_s: f64,
     notes: &mut Vec<Note>,
-    mut done: impl FnMut(&Vehicle, &Sim) -> bool,
+    done: impl FnMut(&Vehicle, &Sim) -> bool,
 ) -> bool {
-    let end = sim.t_s + max_s;
-    let mut k = 0u64;
-    while sim.t_s < end {
+    let feed = |v: &mut Vehicle, k: u64| {
         if let (Some(c), true) = (sp, k.is_multiple_of(5)) {
             v.offboard_setpoint(&c);
         }
-        k += 1;
-        if v.on_state(sim.t_s, sim.x) {
-            v.control_step();
-        }
-        notes.extend(v.take_notes());
-        let u = v.actuators();
-        sim.step_10ms(&u);
-        if done(v, sim) {
-            return true;
-        }
-    }
-    false
+    };
+    run_with(v, sim, max_s, notes, feed, done)
 }
 
 const IGNORE_ACC: u16 = mask::AX | mask::AY | mask::AZ;
@@ -104,11 +62,7 @@ fn velocity_ned(n: f64, e: f64, d: f64, yaw_deg: f64) -> Command {
 
 fn new_vehicle() -> (Vehicle, Sim, Vec<Note>) {
     let mut v = Vehicle::new(ParamTable::new(), ORIGIN);
-    let mut sim = Sim {
-        p: Params::nominal(),
-        x: State12::zeros(),
-        t_s: 0.0,
-    };
+    let mut sim = Sim::new();
     let mut notes = vec![];
     run_until(&mut v, &mut sim, None, 0.5, &mut notes, |_, _| false);
     assert!(v.prearm().armable(), "{:?}", v.prearm().check());

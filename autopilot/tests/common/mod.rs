@@ -1,0 +1,95 @@
+//! Fixtures shared by the in-process flights: a plant with a flat ground at z = 0 stepped at
+//! 1 kHz and sampled every 10 ms, and the loop that runs the core against it.
+#![allow(dead_code)] // each test crate uses its own part
+
+use autopilot::core::geo::GeoPoint;
+use autopilot::core::vehicle::{Note, Vehicle};
+use nalgebra::Vector3;
+use quad_model::{ix, rk4_step, Input4, Params, State12};
+
+/// The local origin of every in-process flight (PX4's SITL default home).
+pub const ORIGIN: GeoPoint = GeoPoint {
+    lat_deg: 47.397742,
+    lon_deg: 8.545594,
+    alt_amsl_m: 488.0,
+};
+
+/// The nominal vehicle at rest on the ground at the origin.
+pub struct Sim {
+    /// True parameters.
+    pub p: Params,
+    /// True state.
+    pub x: State12,
+    /// Vehicle time, s.
+    pub t_s: f64,
+}
+
+impl Sim {
+    /// At rest at the origin.
+    pub fn new() -> Self {
+        Self {
+            p: Params::nominal(),
+            x: State12::zeros(),
+            t_s: 0.0,
+        }
+    }
+
+    /// Hold `u` for 10 ms (ten RK4 steps); the ground stops the fall and levels the vehicle.
+    pub fn step_10ms(&mut self, u: &Input4) {
+        for _ in 0..10 {
+            self.x = rk4_step(&self.p, &self.x, u, &Vector3::zeros(), 0.001);
+            if self.x[ix::Z] <= 0.0 {
+                self.x[ix::Z] = 0.0;
+                self.x[ix::VZ] = self.x[ix::VZ].max(0.0);
+                for k in [ix::VX, ix::VY, ix::WX, ix::WY, ix::WZ, ix::ROLL, ix::PITCH] {
+                    self.x[k] = 0.0;
+                }
+            }
+        }
+        self.t_s += 0.01;
+    }
+
+    /// Position in local NED, m.
+    pub fn pos_ned(&self) -> Vector3<f64> {
+        Vector3::new(self.x[ix::Y], self.x[ix::X], -self.x[ix::Z])
+    }
+}
+
+/// Run the core against `sim` for at most `max_s` of vehicle time or until `done`; before each
+/// 10 ms tick `before(v, k)` may feed the vehicle (k counts the ticks). True when `done`.
+pub fn run_with(
+    v: &mut Vehicle,
+    sim: &mut Sim,
+    max_s: f64,
+    notes: &mut Vec<Note>,
+    mut before: impl FnMut(&mut Vehicle, u64),
+    mut done: impl FnMut(&Vehicle, &Sim) -> bool,
+) -> bool {
+    let end = sim.t_s + max_s;
+    let mut k = 0u64;
+    while sim.t_s < end {
+        before(v, k);
+        k += 1;
+        if v.on_state(sim.t_s, sim.x) {
+            v.control_step();
+        }
+        notes.extend(v.take_notes());
+        let u = v.actuators();
+        sim.step_10ms(&u);
+        if done(v, sim) {
+            return true;
+        }
+    }
+    false
+}
+
+/// [`run_with`] without feeding anything.
+pub fn run_until(
+    v: &mut Vehicle,
+    sim: &mut Sim,
+    max_s: f64,
+    notes: &mut Vec<Note>,
+    done: impl FnMut(&Vehicle, &Sim) -> bool,
+) -> bool {
+    run_with(v, sim, max_s, notes, |_, _| {}, done)
+}
