@@ -6,7 +6,7 @@ use autopilot::core::commander::{NavMode, State};
 use autopilot::core::geo::LocalOrigin;
 use autopilot::core::mission::item::{cmd, frame};
 use autopilot::core::mission::RawItem;
-use autopilot::core::vehicle::{MissionState, Note, Request, Vehicle};
+use autopilot::core::vehicle::{MissionState, Note, Request};
 use autopilot::params::ParamTable;
 use nalgebra::Vector3;
 use quad_model::ix;
@@ -63,7 +63,7 @@ fn square_with_rtl() -> Vec<RawItem> {
 
 #[test]
 fn takeoff_mission_rtl_land_disarm() {
-    let mut v = Vehicle::new(ParamTable::new(), ORIGIN);
+    let mut v = common::vehicle();
     let mut sim = Sim::new();
     let mut notes = vec![];
     run_until(&mut v, &mut sim, 0.5, &mut notes, |_, _| false);
@@ -129,7 +129,7 @@ fn takeoff_mission_rtl_land_disarm() {
 
 #[test]
 fn mission_from_the_ground_takes_off_first_and_land_item_disarms() {
-    let mut v = Vehicle::new(ParamTable::new(), ORIGIN);
+    let mut v = common::vehicle();
     let mut sim = Sim::new();
     let mut notes = vec![];
     run_until(&mut v, &mut sim, 0.2, &mut notes, |_, _| false);
@@ -162,7 +162,7 @@ fn mission_from_the_ground_takes_off_first_and_land_item_disarms() {
 
 #[test]
 fn disarm_in_air_is_refused_and_motors_stay_on() {
-    let mut v = Vehicle::new(ParamTable::new(), ORIGIN);
+    let mut v = common::vehicle();
     let mut sim = Sim::new();
     let mut notes = vec![];
     run_until(&mut v, &mut sim, 0.2, &mut notes, |_, _| false);
@@ -188,7 +188,7 @@ fn gcs_link_loss_during_a_mission_follows_nav_dll_act() {
     for (act, want) in [(0.0, State::Mission), (1.0, State::Rtl), (2.0, State::Land)] {
         let mut params = ParamTable::new();
         params.set("NAV_DLL_ACT", act, false).unwrap();
-        let mut v = Vehicle::new(params, ORIGIN);
+        let mut v = common::vehicle_with(params);
         let mut sim = Sim::new();
         let mut notes = vec![];
         run_until(&mut v, &mut sim, 0.2, &mut notes, |_, _| false);
@@ -215,7 +215,7 @@ fn gcs_link_loss_during_a_mission_follows_nav_dll_act() {
 
 #[test]
 fn plant_link_loss_stops_commanding() {
-    let mut v = Vehicle::new(ParamTable::new(), ORIGIN);
+    let mut v = common::vehicle();
     let mut sim = Sim::new();
     let mut notes = vec![];
     run_until(&mut v, &mut sim, 0.2, &mut notes, |_, _| false);
@@ -239,7 +239,7 @@ fn plant_link_loss_stops_commanding() {
 
 #[test]
 fn weight_change_in_flight_rebuilds_off_the_loop_and_keeps_flying() {
-    let mut v = Vehicle::new(ParamTable::new(), ORIGIN);
+    let mut v = common::vehicle();
     let mut sim = Sim::new();
     let mut notes = vec![];
     run_until(&mut v, &mut sim, 0.2, &mut notes, |_, _| false);
@@ -274,7 +274,7 @@ fn weight_change_in_flight_rebuilds_off_the_loop_and_keeps_flying() {
 fn tiny_acceptance_radius_fly_through_corners_complete() {
     // The letters mission's style: fly-through corners with a 1 cm radius at a slow speed. A
     // vehicle that misses a corner by a few cm must still be counted past it (closest approach).
-    let mut v = Vehicle::new(ParamTable::new(), ORIGIN);
+    let mut v = common::vehicle();
     let mut sim = Sim::new();
     let mut notes = vec![];
     run_until(&mut v, &mut sim, 0.2, &mut notes, |_, _| false);
@@ -330,7 +330,7 @@ fn tiny_acceptance_radius_fly_through_corners_complete() {
 
 #[test]
 fn nonlinear_controller_flies_the_mission_when_selected_in_flight() {
-    let mut v = Vehicle::new(ParamTable::new(), ORIGIN);
+    let mut v = common::vehicle();
     let mut sim = Sim::new();
     let mut notes = vec![];
     run_until(&mut v, &mut sim, 0.2, &mut notes, |_, _| false);
@@ -377,7 +377,7 @@ fn nonlinear_controller_flies_the_mission_when_selected_in_flight() {
 /// Fly [`square_with_rtl`] from the ground with `first` selected and switch `MPC_CONTROLLER` to
 /// `second` after `switch_after_s`; returns the largest tilt (rad) and whether it ended disarmed.
 fn fly_square_switching(first: f64, second: f64, switch_after_s: f64) -> (f64, bool) {
-    let mut v = Vehicle::new(ParamTable::new(), ORIGIN);
+    let mut v = common::vehicle();
     let mut sim = Sim::new();
     let mut notes = vec![];
     v.params.set("MPC_CONTROLLER", first, true).unwrap();

@@ -6,12 +6,11 @@
 use autopilot::core::commander::{Denied, NavMode, State};
 use autopilot::core::offboard::{frame, mask, parse_local, Command, LocalFields};
 use autopilot::core::vehicle::{Note, Request, Vehicle};
-use autopilot::params::ParamTable;
 use nalgebra::Vector3;
 use quad_model::ix;
 
 mod common;
-use common::{run_with, Sim, ORIGIN};
+use common::{run_with, Sim};
 
 /// Run, sending `sp` (when Some) every 50 ms of vehicle time, until `done` or `max_s`.
 fn run_until(
@@ -61,7 +60,7 @@ fn velocity_ned(n: f64, e: f64, d: f64, yaw_deg: f64) -> Command {
 }
 
 fn new_vehicle() -> (Vehicle, Sim, Vec<Note>) {
-    let mut v = Vehicle::new(ParamTable::new(), ORIGIN);
+    let mut v = common::vehicle();
     let mut sim = Sim::new();
     let mut notes = vec![];
     run_until(&mut v, &mut sim, None, 0.5, &mut notes, |_, _| false);

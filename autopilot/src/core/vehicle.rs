@@ -218,9 +218,11 @@ impl Vehicle {
     /// applied per step and is not part of it).
     pub fn controller_config(p: &ParamTable) -> SwitcherConfig {
         let cascade = Self::cascade_config(p);
+        let frac = p.get("MPC_SOLVE_FRAC");
         SwitcherConfig {
             nmpc: NmpcConfig {
                 ts_s: cascade.ts_s,
+                time_limit_s: (frac > 0.0).then(|| (frac * cascade.ts_s).min(0.99 * cascade.ts_s)),
                 ..NmpcConfig::default()
             },
             cascade,
@@ -260,6 +262,11 @@ impl Vehicle {
                 p.get("MPC_OBS_P2"),
                 p.get("MPC_OBS_P3"),
             ],
+            // 0 means no limit: the largest fraction the cascade takes, 1000 periods.
+            solver_time_fraction: match p.get("MPC_SOLVE_FRAC") {
+                f if f > 0.0 => f,
+                _ => 1000.0,
+            },
             ..CascadeConfig::default()
         }
     }

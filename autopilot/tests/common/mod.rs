@@ -4,6 +4,7 @@
 
 use autopilot::core::geo::GeoPoint;
 use autopilot::core::vehicle::{Note, Vehicle};
+use autopilot::params::ParamTable;
 use nalgebra::Vector3;
 use quad_model::{ix, rk4_step, Input4, Params, State12};
 
@@ -13,6 +14,21 @@ pub const ORIGIN: GeoPoint = GeoPoint {
     lon_deg: 8.545594,
     alt_amsl_m: 488.0,
 };
+
+/// A vehicle with default parameters at [`ORIGIN`], except that its QP solves have no
+/// wall-clock limit (`MPC_SOLVE_FRAC` 0, iteration caps only): a flight here must not depend on
+/// how loaded the test machine is.
+pub fn vehicle() -> Vehicle {
+    vehicle_with(ParamTable::new())
+}
+
+/// [`vehicle`] with `params` (their `MPC_SOLVE_FRAC` is set to 0).
+pub fn vehicle_with(mut params: ParamTable) -> Vehicle {
+    params
+        .set("MPC_SOLVE_FRAC", 0.0, false)
+        .expect("MPC_SOLVE_FRAC 0 is valid");
+    Vehicle::new(params, ORIGIN)
+}
 
 /// The nominal vehicle at rest on the ground at the origin.
 pub struct Sim {
