@@ -235,7 +235,7 @@ fn timing_figure(path: &Path, runs: &[(usize, Vec<f64>, Vec<f64>)]) -> Res<()> {
     let steps = runs.iter().map(|r| r.1.len()).max().unwrap_or(1) as f64 * TS;
     let mut chart = ChartBuilder::on(&root)
         .caption(
-            "NMPC time per control step (letters, wall clock, loaded 2-core machine)",
+            "NMPC time per control step (letters, wall clock, 2-core machine)",
             ("sans-serif", 20),
         )
         .margin(12)
