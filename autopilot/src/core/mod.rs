@@ -3,6 +3,7 @@
 pub mod commander;
 pub mod controller;
 pub mod geo;
+pub mod geofence;
 pub mod mission;
 pub mod nav;
 pub mod offboard;

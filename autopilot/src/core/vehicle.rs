@@ -10,7 +10,9 @@ use crate::core::commander::{
 };
 use crate::core::controller::Controller;
 use crate::core::geo::{yaw_enu_from_heading, GeoPoint, LocalOrigin};
+use crate::core::geofence::{self, Fence, Stored};
 use crate::core::mission::exec::{Finish, Frame, MissionExec};
+use crate::core::mission::item::ItemPos;
 use crate::core::mission::{self, ItemError, MissionStore, RawItem, ValidationLimits};
 use crate::core::nav::{land_target, stop_at, NavConfig, NavInput, Rtl};
 use crate::core::offboard::{self, Clock, Setpoint, Stream};
@@ -113,7 +115,8 @@ enum Activity {
     Hold(Target),
     Takeoff(Target),
     Mission(MissionExec),
-    Rtl(Rtl),
+    /// Return to a destination (home or a rally point; its z is home's ground level).
+    Rtl(Rtl, Vector3<f64>),
     Land(Vector3<f64>),
     /// Following the offboard stream; `airborne` once it has left the ground (so that a descent
     /// onto the ground, not the ground it armed on, counts as a touchdown).
@@ -151,6 +154,9 @@ pub struct Vehicle {
     mission: MissionStore,
     mission_current: u16,
     mission_state: MissionState,
+    fence: Stored<Fence>,
+    rally: Stored<Vec<ItemPos>>,
+    fence_monitor: geofence::Monitor,
     origin: LocalOrigin,
     home: Option<Home>,
     x: Option<State12>,
@@ -188,6 +194,9 @@ impl Vehicle {
             mission: MissionStore::default(),
             mission_current: 0,
             mission_state: MissionState::NoMission,
+            fence: Stored::default(),
+            rally: Stored::default(),
+            fence_monitor: geofence::Monitor::default(),
             origin: LocalOrigin(origin),
             home: None,
             x: None,
@@ -430,7 +439,7 @@ impl Vehicle {
     pub fn landed_state(&self) -> LandedState {
         let landing = match &self.activity {
             Activity::Mission(e) => e.is_landing(),
-            Activity::Rtl(r) => matches!(r.phase, crate::core::nav::RtlPhase::Land),
+            Activity::Rtl(r, _) => matches!(r.phase, crate::core::nav::RtlPhase::Land),
             Activity::Land(_) => true,
             Activity::Offboard { airborne: false } => return LandedState::OnGround,
             _ => false,
@@ -618,7 +627,7 @@ impl Vehicle {
             State::Landed => {
                 self.touchdown_s = Some(self.now_s);
                 match &self.activity {
-                    Activity::Mission(_) | Activity::Rtl(_) | Activity::Land(_) => {
+                    Activity::Mission(_) | Activity::Rtl(..) | Activity::Land(_) => {
                         self.activity.clone()
                     }
                     _ => Activity::Land(inp.pos_enu_m),
@@ -659,7 +668,29 @@ impl Vehicle {
                 self.notes.push(Note::CurrentChanged);
                 Activity::Mission(MissionExec::new(self.mission.len(), start))
             }
-            State::Rtl => Activity::Rtl(Rtl::start(&cfg, &inp)),
+            State::Rtl => {
+                let (to, rally) = self.rtl_destination(&inp);
+                if let Some(i) = rally {
+                    let d = to - inp.pos_enu_m;
+                    self.note(
+                        6,
+                        format!(
+                            "returning to rally point {i} ({:.0} m), the closest safe point",
+                            (d.x * d.x + d.y * d.y).sqrt()
+                        ),
+                    );
+                }
+                Activity::Rtl(
+                    Rtl::start(
+                        &cfg,
+                        &NavInput {
+                            home_enu_m: to,
+                            ..inp
+                        },
+                    ),
+                    to,
+                )
+            }
             State::Land => Activity::Land(inp.pos_enu_m),
             State::Offboard => Activity::Offboard {
                 airborne: inp.pos_enu_m.z - home.z > LAND_ALT_M,
@@ -681,7 +712,12 @@ impl Vehicle {
     /// A ground-station request. Idempotent where the state already matches.
     pub fn request(&mut self, r: Request) -> Result<(), Denied> {
         match r {
-            Request::Arm => self.apply(Event::Arm),
+            Request::Arm => {
+                if !self.armed() {
+                    self.geofence_arm_check()?;
+                }
+                self.apply(Event::Arm)
+            }
             Request::Disarm { force } => self.apply(Event::Disarm { force }),
             Request::Takeoff { rel_alt_m } => {
                 if self.state == State::Takeoff && rel_alt_m.is_none() {
@@ -809,6 +845,134 @@ impl Vehicle {
         Ok(())
     }
 
+    /// The stored geofence.
+    pub fn fence(&self) -> &Stored<Fence> {
+        &self.fence
+    }
+
+    /// The stored rally points.
+    pub fn rally(&self) -> &Stored<Vec<ItemPos>> {
+        &self.rally
+    }
+
+    /// Validate and store a geofence (nothing changes on refusal). Allowed in flight, as in
+    /// PX4: the new fence is checked from the next step, and a breach of it fires `GF_ACTION`.
+    pub fn store_fence(&mut self, raw: Vec<RawItem>) -> Result<(), ItemError> {
+        let f = geofence::validate_fence(&raw)?;
+        self.fence.replace(raw, f);
+        self.fence_monitor = geofence::Monitor::default();
+        Ok(())
+    }
+
+    /// Validate and store rally points (nothing changes on refusal).
+    pub fn store_rally(&mut self, raw: Vec<RawItem>) -> Result<(), ItemError> {
+        let r = geofence::validate_rally(&raw)?;
+        self.rally.replace(raw, r);
+        Ok(())
+    }
+
+    /// Remove the geofence.
+    pub fn clear_fence(&mut self) {
+        self.fence.clear();
+        self.fence_monitor = geofence::Monitor::default();
+    }
+
+    /// Remove the rally points.
+    pub fn clear_rally(&mut self) {
+        self.rally.clear();
+    }
+
+    fn geofence_limits(&self) -> geofence::SimpleLimits {
+        geofence::SimpleLimits::from_params(
+            self.params.get("GF_MAX_HOR_DIST"),
+            self.params.get("GF_MAX_VER_DIST"),
+        )
+    }
+
+    /// PX4 refuses to arm outside an inclusion fence (or inside an exclusion zone) unless
+    /// `GF_ACTION` is 0.
+    fn geofence_arm_check(&self) -> Result<(), Denied> {
+        let action = geofence::Action::from_param(self.params.get("GF_ACTION"));
+        let Some(x) = self.x.as_ref() else {
+            return Ok(()); // the pre-arm checks refuse this already
+        };
+        if action == geofence::Action::None {
+            return Ok(());
+        }
+        let pos = Vector3::new(x[ix::X], x[ix::Y], x[ix::Z]);
+        match geofence::zone_breach(self.fence.get(), &self.origin, &pos) {
+            Some(b) => Err(Denied::PreArm(format!("vehicle {b} (geofence)"))),
+            None => Ok(()),
+        }
+    }
+
+    /// The breach check of every navigation step in the air, and `GF_ACTION` when a breach
+    /// starts (once per breach: flying back inside re-arms it).
+    fn check_geofence(&mut self, inp: &NavInput) {
+        let in_air = matches!(
+            self.state,
+            State::Takeoff
+                | State::Hold
+                | State::Mission
+                | State::Rtl
+                | State::Land
+                | State::Offboard
+        );
+        let breach = if in_air {
+            geofence::check(
+                self.fence.get(),
+                &self.geofence_limits(),
+                &self.origin,
+                &inp.pos_enu_m,
+                &inp.home_enu_m,
+            )
+        } else {
+            None
+        };
+        let Some(b) = self.fence_monitor.update(self.now_s, breach) else {
+            return;
+        };
+        use geofence::Action;
+        let action = Action::from_param(self.params.get("GF_ACTION"));
+        // Already on the way to safety (return or land): a hold or return would not be safer.
+        let safe_already = matches!(self.state, State::Rtl | State::Land);
+        let ev = match action {
+            Action::None => return,
+            Action::Warning => None,
+            Action::Hold if self.state == State::Hold => {
+                // A hold target beyond the fence (a reposition): stop where we are instead.
+                self.activity = Activity::Hold(self.hold_here());
+                None
+            }
+            Action::Hold if !safe_already => Some(Event::SetMode(NavMode::Hold)),
+            Action::Return if !safe_already => Some(Event::SetMode(NavMode::Rtl)),
+            Action::Land if self.state != State::Land => Some(Event::SetMode(NavMode::Land)),
+            Action::Terminate => Some(Event::Disarm { force: true }),
+            _ => None,
+        };
+        self.note(2, format!("geofence breached: {b}; GF_ACTION {action:?}"));
+        if let Some(ev) = ev {
+            if let Err(e) = self.apply(ev) {
+                self.note(4, e.to_string());
+            }
+        }
+    }
+
+    /// Where RTL goes (PX4 `RTL_TYPE` 0): the closest of home and the rally points, at home's
+    /// ground level; the rally index, None for home.
+    fn rtl_destination(&self, inp: &NavInput) -> (Vector3<f64>, Option<usize>) {
+        let home_geo = self.home.map(|h| h.geo).unwrap_or(self.origin.0);
+        let pts: Vec<Vector3<f64>> = self
+            .rally
+            .get()
+            .iter()
+            .map(|p| self.origin.to_enu(&p.to_geo(&home_geo)))
+            .collect();
+        let (mut to, i) = geofence::rtl_destination(&inp.pos_enu_m, &inp.home_enu_m, &pts);
+        to.z = inp.home_enu_m.z;
+        (to, i)
+    }
+
     /// MISSION_SET_CURRENT.
     pub fn set_current(&mut self, seq: u16) -> bool {
         if (seq as usize) >= self.mission.len() {
@@ -871,6 +1035,10 @@ impl Vehicle {
 
     fn navigate(&mut self, ts: f64) {
         let Some(inp) = self.nav_input() else { return };
+        self.check_geofence(&inp);
+        if !self.armed() {
+            return; // flight termination
+        }
         let cfg = self.nav_config();
         self.targets.clear();
         let mut events = vec![];
@@ -936,8 +1104,12 @@ impl Vehicle {
                     events.push(Event::TouchedDown);
                 }
             }
-            Activity::Rtl(r) => {
-                self.targets.push(r.step(&cfg, &inp));
+            Activity::Rtl(r, to) => {
+                let to_inp = NavInput {
+                    home_enu_m: *to,
+                    ..inp
+                };
+                self.targets.push(r.step(&cfg, &to_inp));
                 if r.done() && self.state == State::Rtl {
                     events.push(Event::TouchedDown);
                 }

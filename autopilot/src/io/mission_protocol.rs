@@ -4,8 +4,12 @@
 //!
 //! Uploads are validated item by item as they arrive and again as a whole before anything is
 //! stored; a refusal leaves the stored mission unchanged and says why (MISSION_ACK + STATUSTEXT).
-//! Fence and rally: downloads are empty, clears are accepted, uploads are refused (unsupported).
+//!
+//! One state machine serves the three item lists PX4 keeps apart: MISSION, FENCE and RALLY. The
+//! transfer carries its `mission_type`; [`Kind`] maps a type to the vehicle's validation and
+//! store for it, and everything else (re-requests, duplicates, byte-exact download) is shared.
 
+use crate::core::geofence;
 use crate::core::mission::item::ItemError;
 use crate::core::mission::RawItem;
 use crate::core::vehicle::Vehicle;
@@ -20,6 +24,91 @@ pub const MAX_RETRIES: u32 = 5;
 pub const MAX_ITEMS: u16 = 1000;
 /// A download with no traffic for this long is forgotten, s.
 pub const DOWNLOAD_IDLE_S: f64 = 5.0;
+
+/// The item lists we store, one per MAV_MISSION_TYPE.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Kind {
+    /// MAV_MISSION_TYPE_MISSION.
+    Mission,
+    /// MAV_MISSION_TYPE_FENCE.
+    Fence,
+    /// MAV_MISSION_TYPE_RALLY.
+    Rally,
+}
+
+impl Kind {
+    /// The kind of a wire type (None: ALL or unknown).
+    pub fn of(t: MavMissionType) -> Option<Self> {
+        match t {
+            MavMissionType::MAV_MISSION_TYPE_MISSION => Some(Kind::Mission),
+            MavMissionType::MAV_MISSION_TYPE_FENCE => Some(Kind::Fence),
+            MavMissionType::MAV_MISSION_TYPE_RALLY => Some(Kind::Rally),
+            _ => None,
+        }
+    }
+
+    /// The wire type.
+    pub fn wire(self) -> MavMissionType {
+        match self {
+            Kind::Mission => MavMissionType::MAV_MISSION_TYPE_MISSION,
+            Kind::Fence => MavMissionType::MAV_MISSION_TYPE_FENCE,
+            Kind::Rally => MavMissionType::MAV_MISSION_TYPE_RALLY,
+        }
+    }
+
+    /// For STATUSTEXT.
+    pub fn name(self) -> &'static str {
+        match self {
+            Kind::Mission => "mission",
+            Kind::Fence => "geofence",
+            Kind::Rally => "rally points",
+        }
+    }
+
+    /// The stored items and their id.
+    fn stored(self, v: &Vehicle) -> (&[RawItem], u32) {
+        match self {
+            Kind::Mission => (v.mission().raw(), v.mission().id()),
+            Kind::Fence => (v.fence().raw(), v.fence().id()),
+            Kind::Rally => (v.rally().raw(), v.rally().id()),
+        }
+    }
+
+    /// Check one item as it arrives.
+    fn check(self, v: &Vehicle, raw: &RawItem) -> Result<(), ItemError> {
+        match self {
+            Kind::Mission => v.check_item(raw),
+            Kind::Fence => geofence::check_fence_item(raw),
+            Kind::Rally => geofence::check_rally_item(raw).map(|_| ()),
+        }
+    }
+
+    /// Validate the whole list and store it (nothing changes on refusal).
+    fn store(self, v: &mut Vehicle, items: Vec<RawItem>) -> Result<(), ItemError> {
+        match self {
+            Kind::Mission => v.store_mission(items),
+            Kind::Fence => v.store_fence(items),
+            Kind::Rally => v.store_rally(items),
+        }
+    }
+
+    /// Clear (only the mission can refuse: while flying it).
+    fn clear(self, v: &mut Vehicle) -> Result<(), String> {
+        match self {
+            Kind::Mission => v
+                .clear_mission()
+                .map_err(|_| "mission clear refused: flying it".to_string()),
+            Kind::Fence => {
+                v.clear_fence();
+                Ok(())
+            }
+            Kind::Rally => {
+                v.clear_rally();
+                Ok(())
+            }
+        }
+    }
+}
 
 /// Who we talk to: link index and the sender's ids.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -47,6 +136,7 @@ enum Xfer {
     Idle,
     Upload {
         peer: Peer,
+        kind: Kind,
         count: u16,
         items: Vec<RawItem>,
         last_tx_s: f64,
@@ -64,7 +154,7 @@ enum Xfer {
 pub struct MissionProtocol {
     xfer: Xfer,
     /// The last finished upload (peer, count, result) to re-ACK a resent last item.
-    last_upload: Option<(Peer, u16, MavMissionResult)>,
+    last_upload: Option<(Peer, Kind, u16, MavMissionResult)>,
 }
 
 impl Default for MissionProtocol {
@@ -101,14 +191,14 @@ fn ack(peer: Peer, t: MavMissionResult, mission_type: MavMissionType) -> Out {
     )
 }
 
-fn request(peer: Peer, seq: u16) -> Out {
+fn request(peer: Peer, seq: u16, kind: Kind) -> Out {
     Out::Send(
         peer,
         MavMessage::MISSION_REQUEST_INT(MISSION_REQUEST_INT_DATA {
             seq,
             target_system: peer.sysid,
             target_component: peer.compid,
-            mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+            mission_type: kind.wire(),
         }),
     )
 }
@@ -154,7 +244,7 @@ pub fn raw_from_float(m: &MISSION_ITEM_DATA) -> RawItem {
 }
 
 /// A stored item as MISSION_ITEM_INT (fields exactly as uploaded).
-pub fn item_int(peer: Peer, r: &RawItem) -> MavMessage {
+pub fn item_int(peer: Peer, r: &RawItem, kind: Kind) -> MavMessage {
     MavMessage::MISSION_ITEM_INT(MISSION_ITEM_INT_DATA {
         param1: r.params[0],
         param2: r.params[1],
@@ -170,7 +260,7 @@ pub fn item_int(peer: Peer, r: &RawItem) -> MavMessage {
         frame: MavFrame::from_u8(r.frame).unwrap_or_default(),
         current: r.current,
         autocontinue: r.autocontinue,
-        mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+        mission_type: kind.wire(),
     })
 }
 
@@ -188,51 +278,43 @@ impl MissionProtocol {
         msg: &MavMessage,
         v: &mut Vehicle,
     ) -> Option<Vec<Out>> {
-        use MavMissionType::*;
         let mut out = vec![];
         match msg {
             MavMessage::MISSION_COUNT(m) => {
-                if m.mission_type != MAV_MISSION_TYPE_MISSION {
-                    if m.count == 0 {
-                        out.push(ack(
-                            peer,
-                            MavMissionResult::MAV_MISSION_ACCEPTED,
-                            m.mission_type,
-                        ));
-                    } else {
-                        out.push(Out::Text(
-                            4,
-                            format!("mission type {:?} upload not supported", m.mission_type),
-                        ));
-                        out.push(ack(
-                            peer,
-                            MavMissionResult::MAV_MISSION_UNSUPPORTED,
-                            m.mission_type,
-                        ));
-                    }
+                let Some(kind) = Kind::of(m.mission_type) else {
+                    out.push(Out::Text(
+                        4,
+                        format!("upload of mission type {:?} not supported", m.mission_type),
+                    ));
+                    out.push(ack(
+                        peer,
+                        MavMissionResult::MAV_MISSION_UNSUPPORTED,
+                        m.mission_type,
+                    ));
                     return Some(out);
-                }
+                };
                 if let Xfer::Upload {
                     peer: p,
+                    kind: k,
                     count,
                     items,
                     ..
                 } = &self.xfer
                 {
-                    if *p == peer && *count == m.count && items.is_empty() {
+                    if *p == peer && *k == kind && *count == m.count && items.is_empty() {
                         // Resent COUNT: our first request was lost.
-                        out.push(request(peer, 0));
+                        out.push(request(peer, 0, kind));
                         return Some(out);
                     }
                 }
                 if m.count == 0 {
-                    match v.store_mission(vec![]) {
+                    match kind.store(v, vec![]) {
                         Ok(()) => out.push(ack(
                             peer,
                             MavMissionResult::MAV_MISSION_ACCEPTED,
-                            MAV_MISSION_TYPE_MISSION,
+                            m.mission_type,
                         )),
-                        Err(e) => out.push(ack(peer, result_of(&e), MAV_MISSION_TYPE_MISSION)),
+                        Err(e) => out.push(ack(peer, result_of(&e), m.mission_type)),
                     }
                     self.xfer = Xfer::Idle;
                     return Some(out);
@@ -240,24 +322,29 @@ impl MissionProtocol {
                 if m.count > MAX_ITEMS {
                     out.push(Out::Text(
                         3,
-                        format!("mission refused: {} items, at most {MAX_ITEMS}", m.count),
+                        format!(
+                            "{} refused: {} items, at most {MAX_ITEMS}",
+                            kind.name(),
+                            m.count
+                        ),
                     ));
                     out.push(ack(
                         peer,
                         MavMissionResult::MAV_MISSION_NO_SPACE,
-                        MAV_MISSION_TYPE_MISSION,
+                        m.mission_type,
                     ));
                     return Some(out);
                 }
                 self.xfer = Xfer::Upload {
                     peer,
+                    kind,
                     count: m.count,
                     items: Vec::with_capacity(m.count as usize),
                     last_tx_s: now_s,
                     retries: 0,
                 };
                 self.last_upload = None;
-                out.push(request(peer, 0));
+                out.push(request(peer, 0, kind));
             }
             MavMessage::MISSION_ITEM_INT(m) => {
                 self.on_item(now_s, peer, raw_from_int(m), m.mission_type, v, &mut out)
@@ -266,10 +353,12 @@ impl MissionProtocol {
                 self.on_item(now_s, peer, raw_from_float(m), m.mission_type, v, &mut out)
             }
             MavMessage::MISSION_REQUEST_LIST(m) => {
-                let n = if m.mission_type == MAV_MISSION_TYPE_MISSION {
-                    v.mission().len() as u16
-                } else {
-                    0
+                let (n, id) = match Kind::of(m.mission_type) {
+                    Some(k) => {
+                        let (items, id) = k.stored(v);
+                        (items.len() as u16, id)
+                    }
+                    None => (0, 0),
                 };
                 out.push(Out::Send(
                     peer,
@@ -278,7 +367,7 @@ impl MissionProtocol {
                         target_system: peer.sysid,
                         target_component: peer.compid,
                         mission_type: m.mission_type,
-                        opaque_id: v.mission().id(),
+                        opaque_id: id,
                     }),
                 ));
                 if n > 0 && !matches!(self.xfer, Xfer::Upload { .. }) {
@@ -310,20 +399,21 @@ impl MissionProtocol {
                 _ => {}
             },
             MavMessage::MISSION_CLEAR_ALL(m) => {
-                let r = if matches!(
-                    m.mission_type,
-                    MAV_MISSION_TYPE_MISSION | MAV_MISSION_TYPE_ALL
-                ) {
-                    match v.clear_mission() {
-                        Ok(()) => MavMissionResult::MAV_MISSION_ACCEPTED,
-                        Err(_) => {
-                            out.push(Out::Text(4, "mission clear refused: flying it".into()));
-                            MavMissionResult::MAV_MISSION_DENIED
-                        }
-                    }
-                } else {
-                    MavMissionResult::MAV_MISSION_ACCEPTED
+                let kinds: &[Kind] = match Kind::of(m.mission_type) {
+                    Some(Kind::Mission) => &[Kind::Mission],
+                    Some(Kind::Fence) => &[Kind::Fence],
+                    Some(Kind::Rally) => &[Kind::Rally],
+                    // ALL: the mission first, so that a refusal clears nothing.
+                    None => &[Kind::Mission, Kind::Fence, Kind::Rally],
                 };
+                let mut r = MavMissionResult::MAV_MISSION_ACCEPTED;
+                for k in kinds {
+                    if let Err(why) = k.clear(v) {
+                        out.push(Out::Text(4, why));
+                        r = MavMissionResult::MAV_MISSION_DENIED;
+                        break;
+                    }
+                }
                 out.push(ack(peer, r, m.mission_type));
             }
             MavMessage::MISSION_SET_CURRENT(m) => {
@@ -355,6 +445,7 @@ impl MissionProtocol {
     ) {
         let Xfer::Upload {
             peer: p,
+            kind,
             count,
             items,
             last_tx_s,
@@ -362,8 +453,8 @@ impl MissionProtocol {
         } = &mut self.xfer
         else {
             // A resent last item after our final ACK was lost: ACK again.
-            if let Some((lp, n, r)) = self.last_upload {
-                if lp == peer && raw.seq + 1 == n {
+            if let Some((lp, lk, n, r)) = self.last_upload {
+                if lp == peer && lk.wire() == mt && raw.seq + 1 == n {
                     out.push(ack(peer, r, mt));
                 }
             }
@@ -377,18 +468,19 @@ impl MissionProtocol {
             out.push(ack(peer, MavMissionResult::MAV_MISSION_DENIED, mt));
             return;
         }
+        let kind = *kind;
         let expected = items.len() as u16;
-        if raw.seq != expected {
-            // Duplicate or out of order: ask again for the one we need.
-            out.push(request(peer, expected));
+        if raw.seq != expected || mt != kind.wire() {
+            // Duplicate, out of order or of another list: ask again for the one we need.
+            out.push(request(peer, expected, kind));
             *last_tx_s = now_s;
             return;
         }
-        if let Err(e) = v.check_item(&raw) {
+        if let Err(e) = kind.check(v, &raw) {
             let r = result_of(&e);
-            out.push(Out::Text(3, format!("mission refused: {e}")));
+            out.push(Out::Text(3, format!("{} refused: {e}", kind.name())));
             out.push(ack(peer, r, mt));
-            self.last_upload = Some((peer, *count, r));
+            self.last_upload = Some((peer, kind, *count, r));
             self.xfer = Xfer::Idle;
             return;
         }
@@ -396,23 +488,23 @@ impl MissionProtocol {
         *retries = 0;
         *last_tx_s = now_s;
         if items.len() < *count as usize {
-            out.push(request(peer, items.len() as u16));
+            out.push(request(peer, items.len() as u16, kind));
             return;
         }
         let n = *count;
         let items = std::mem::take(items);
-        let r = match v.store_mission(items) {
+        let r = match kind.store(v, items) {
             Ok(()) => {
-                out.push(Out::Text(6, format!("mission accepted: {n} items")));
+                out.push(Out::Text(6, format!("{} accepted: {n} items", kind.name())));
                 MavMissionResult::MAV_MISSION_ACCEPTED
             }
             Err(e) => {
-                out.push(Out::Text(3, format!("mission refused: {e}")));
+                out.push(Out::Text(3, format!("{} refused: {e}", kind.name())));
                 result_of(&e)
             }
         };
         out.push(ack(peer, r, mt));
-        self.last_upload = Some((peer, n, r));
+        self.last_upload = Some((peer, kind, n, r));
         self.xfer = Xfer::Idle;
     }
 
@@ -430,11 +522,11 @@ impl MissionProtocol {
         if let Xfer::Download { last_rx_s, .. } = &mut self.xfer {
             *last_rx_s = now_s;
         }
-        let items = if mt == MavMissionType::MAV_MISSION_TYPE_MISSION {
-            v.mission().raw()
-        } else {
-            &[]
+        let Some(kind) = Kind::of(mt) else {
+            out.push(ack(peer, MavMissionResult::MAV_MISSION_UNSUPPORTED, mt));
+            return;
         };
+        let (items, _) = kind.stored(v);
         let Some(r) = items.get(seq as usize) else {
             out.push(ack(
                 peer,
@@ -452,7 +544,7 @@ impl MissionProtocol {
                     i as f32
                 }
             };
-            let MavMessage::MISSION_ITEM_INT(m) = item_int(peer, r) else {
+            let MavMessage::MISSION_ITEM_INT(m) = item_int(peer, r, kind) else {
                 return;
             };
             out.push(Out::Send(
@@ -476,7 +568,7 @@ impl MissionProtocol {
                 }),
             ));
         } else {
-            out.push(Out::Send(peer, item_int(peer, r)));
+            out.push(Out::Send(peer, item_int(peer, r, kind)));
         }
     }
 
@@ -487,6 +579,7 @@ impl MissionProtocol {
             Xfer::Idle => {}
             Xfer::Upload {
                 peer,
+                kind,
                 items,
                 last_tx_s,
                 retries,
@@ -496,18 +589,22 @@ impl MissionProtocol {
                     if *retries >= MAX_RETRIES {
                         out.push(Out::Text(
                             4,
-                            "mission upload timed out; stored mission unchanged".into(),
+                            format!(
+                                "{} upload timed out; stored {} unchanged",
+                                kind.name(),
+                                kind.name()
+                            ),
                         ));
                         out.push(ack(
                             *peer,
                             MavMissionResult::MAV_MISSION_OPERATION_CANCELLED,
-                            MavMissionType::MAV_MISSION_TYPE_MISSION,
+                            kind.wire(),
                         ));
                         self.xfer = Xfer::Idle;
                     } else {
                         *retries += 1;
                         *last_tx_s = now_s;
-                        out.push(request(*peer, items.len() as u16));
+                        out.push(request(*peer, items.len() as u16, *kind));
                     }
                 }
             }
@@ -800,10 +897,6 @@ mod tests {
                 acks(&p.on_message(0.0, GCS, &count(0, t), &mut v).unwrap()),
                 vec![MavMissionResult::MAV_MISSION_ACCEPTED]
             );
-            assert_eq!(
-                acks(&p.on_message(0.0, GCS, &count(3, t), &mut v).unwrap()),
-                vec![MavMissionResult::MAV_MISSION_UNSUPPORTED]
-            );
         }
         upload(
             &mut p,
@@ -832,5 +925,256 @@ mod tests {
             vec![MavMissionResult::MAV_MISSION_ACCEPTED]
         );
         assert!(v.mission().is_empty());
+    }
+
+    /// A fence or rally item at (north, east) metres from HOME, as MAVSDK / QGC send them.
+    fn geo_item(
+        seq: u16,
+        t: MavMissionType,
+        command: MavCmd,
+        p1: f32,
+        n_m: f64,
+        e_m: f64,
+    ) -> MavMessage {
+        let g = crate::core::geo::LocalOrigin(HOME).to_geo(&nalgebra::Vector3::new(e_m, n_m, 0.0));
+        MavMessage::MISSION_ITEM_INT(MISSION_ITEM_INT_DATA {
+            param1: p1,
+            param2: 0.0,
+            param3: 0.0,
+            param4: 0.0,
+            x: (g.lat_deg * 1e7).round() as i32,
+            y: (g.lon_deg * 1e7).round() as i32,
+            z: 0.0,
+            seq,
+            command,
+            target_system: 1,
+            target_component: 1,
+            frame: MavFrame::MAV_FRAME_GLOBAL_INT,
+            current: 0,
+            autocontinue: 0,
+            mission_type: t,
+        })
+    }
+
+    fn fence_items() -> Vec<MavMessage> {
+        use MavCmd::*;
+        let f = MavMissionType::MAV_MISSION_TYPE_FENCE;
+        let v = MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION;
+        vec![
+            geo_item(0, f, v, 4.0, -30.0, -30.0),
+            geo_item(1, f, v, 4.0, -30.0, 30.0),
+            geo_item(2, f, v, 4.0, 30.0, 30.0),
+            geo_item(3, f, v, 4.0, 30.0, -30.0),
+            geo_item(4, f, MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION, 5.0, 10.0, 10.0),
+        ]
+    }
+
+    fn upload_typed(
+        p: &mut MissionProtocol,
+        v: &mut Vehicle,
+        t: MavMissionType,
+        items: &[MavMessage],
+    ) -> Vec<Out> {
+        let mut all = p
+            .on_message(0.0, GCS, &count(items.len() as u16, t), v)
+            .unwrap();
+        for it in items {
+            if !acks(&all).is_empty() {
+                break; // a client stops at the first ACK
+            }
+            all.extend(p.on_message(0.1, GCS, it, v).unwrap());
+        }
+        all
+    }
+
+    fn download(
+        p: &mut MissionProtocol,
+        v: &mut Vehicle,
+        t: MavMissionType,
+    ) -> Vec<MISSION_ITEM_INT_DATA> {
+        let list = MavMessage::MISSION_REQUEST_LIST(MISSION_REQUEST_LIST_DATA {
+            target_system: 1,
+            target_component: 1,
+            mission_type: t,
+        });
+        let out = p.on_message(1.0, GCS, &list, v).unwrap();
+        let Out::Send(_, MavMessage::MISSION_COUNT(c)) = &out[0] else {
+            panic!("{out:?}")
+        };
+        assert_eq!(c.mission_type, t);
+        (0..c.count)
+            .map(|seq| {
+                let req = MavMessage::MISSION_REQUEST_INT(MISSION_REQUEST_INT_DATA {
+                    seq,
+                    target_system: 1,
+                    target_component: 1,
+                    mission_type: t,
+                });
+                let out = p.on_message(1.1, GCS, &req, v).unwrap();
+                let Out::Send(_, MavMessage::MISSION_ITEM_INT(got)) = &out[0] else {
+                    panic!("{out:?}")
+                };
+                got.clone()
+            })
+            .collect()
+    }
+
+    #[test]
+    fn fence_and_rally_round_trip_separately_from_the_mission() {
+        use MavMissionType::*;
+        let (mut p, mut v) = (MissionProtocol::default(), vehicle());
+        upload(&mut p, &mut v, &[item(0, 0.0001, 5.0)]);
+        let fence = fence_items();
+        let out = upload_typed(&mut p, &mut v, MAV_MISSION_TYPE_FENCE, &fence);
+        assert_eq!(requests(&out), vec![0, 1, 2, 3, 4]);
+        assert!(out.iter().all(|o| !matches!(o,
+            Out::Send(_, MavMessage::MISSION_REQUEST_INT(r)) if r.mission_type != MAV_MISSION_TYPE_FENCE)));
+        assert_eq!(acks(&out), vec![MavMissionResult::MAV_MISSION_ACCEPTED]);
+        assert_eq!(v.fence().get().zones.len(), 2);
+        let rally = [
+            geo_item(
+                0,
+                MAV_MISSION_TYPE_RALLY,
+                MavCmd::MAV_CMD_NAV_RALLY_POINT,
+                0.0,
+                40.0,
+                0.0,
+            ),
+            geo_item(
+                1,
+                MAV_MISSION_TYPE_RALLY,
+                MavCmd::MAV_CMD_NAV_RALLY_POINT,
+                0.0,
+                0.0,
+                -40.0,
+            ),
+        ];
+        let out = upload_typed(&mut p, &mut v, MAV_MISSION_TYPE_RALLY, &rally);
+        assert_eq!(acks(&out), vec![MavMissionResult::MAV_MISSION_ACCEPTED]);
+        assert_eq!(v.rally().get().len(), 2);
+        assert_eq!(v.mission().len(), 1, "the mission is untouched");
+        for (t, sent) in [
+            (MAV_MISSION_TYPE_FENCE, &fence[..]),
+            (MAV_MISSION_TYPE_RALLY, &rally[..]),
+        ] {
+            let got = download(&mut p, &mut v, t);
+            assert_eq!(got.len(), sent.len());
+            for (g, s) in got.iter().zip(sent) {
+                let MavMessage::MISSION_ITEM_INT(s) = s else {
+                    unreachable!()
+                };
+                assert_eq!(raw_from_int(g), raw_from_int(s));
+                assert_eq!(g.mission_type, t);
+            }
+        }
+        assert_eq!(download(&mut p, &mut v, MAV_MISSION_TYPE_MISSION).len(), 1);
+        // Clearing one list leaves the others; ALL clears everything.
+        let clear = |t| {
+            MavMessage::MISSION_CLEAR_ALL(MISSION_CLEAR_ALL_DATA {
+                target_system: 1,
+                target_component: 1,
+                mission_type: t,
+            })
+        };
+        let out = p
+            .on_message(2.0, GCS, &clear(MAV_MISSION_TYPE_FENCE), &mut v)
+            .unwrap();
+        assert_eq!(acks(&out), vec![MavMissionResult::MAV_MISSION_ACCEPTED]);
+        assert!(v.fence().get().is_empty() && v.fence().raw().is_empty());
+        assert_eq!((v.rally().get().len(), v.mission().len()), (2, 1));
+        upload_typed(&mut p, &mut v, MAV_MISSION_TYPE_FENCE, &fence);
+        let out = p
+            .on_message(2.0, GCS, &clear(MAV_MISSION_TYPE_ALL), &mut v)
+            .unwrap();
+        assert_eq!(acks(&out), vec![MavMissionResult::MAV_MISSION_ACCEPTED]);
+        assert!(v.fence().raw().is_empty() && v.rally().raw().is_empty() && v.mission().is_empty());
+    }
+
+    #[test]
+    fn refused_fence_upload_keeps_the_stored_fence() {
+        use MavCmd::*;
+        use MavMissionType::*;
+        let (mut p, mut v) = (MissionProtocol::default(), vehicle());
+        upload_typed(&mut p, &mut v, MAV_MISSION_TYPE_FENCE, &fence_items());
+        let id = v.fence().id();
+        let f = MAV_MISSION_TYPE_FENCE;
+        let v4 = MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION;
+        let table: Vec<(&str, Vec<MavMessage>, MavMissionResult)> = vec![
+            (
+                "polygon announces 4 vertices, 3 sent",
+                vec![
+                    geo_item(0, f, v4, 4.0, 0.0, 0.0),
+                    geo_item(1, f, v4, 4.0, 0.0, 9.0),
+                    geo_item(2, f, v4, 4.0, 9.0, 9.0),
+                ],
+                MavMissionResult::MAV_MISSION_INVALID_SEQUENCE,
+            ),
+            (
+                "two-vertex polygon",
+                vec![
+                    geo_item(0, f, v4, 2.0, 0.0, 0.0),
+                    geo_item(1, f, v4, 2.0, 0.0, 9.0),
+                ],
+                MavMissionResult::MAV_MISSION_INVALID_PARAM1,
+            ),
+            (
+                "negative radius",
+                vec![geo_item(
+                    0,
+                    f,
+                    MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION,
+                    -5.0,
+                    0.0,
+                    0.0,
+                )],
+                MavMissionResult::MAV_MISSION_INVALID_PARAM1,
+            ),
+            (
+                "local frame",
+                vec![{
+                    let MavMessage::MISSION_ITEM_INT(mut m) =
+                        geo_item(0, f, MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION, 5.0, 0.0, 0.0)
+                    else {
+                        unreachable!()
+                    };
+                    m.frame = MavFrame::MAV_FRAME_LOCAL_NED;
+                    MavMessage::MISSION_ITEM_INT(m)
+                }],
+                MavMissionResult::MAV_MISSION_UNSUPPORTED_FRAME,
+            ),
+            (
+                "a waypoint in a fence",
+                vec![geo_item(0, f, MAV_CMD_NAV_WAYPOINT, 0.0, 0.0, 0.0)],
+                MavMissionResult::MAV_MISSION_UNSUPPORTED,
+            ),
+        ];
+        for (what, items, want) in table {
+            let out = upload_typed(&mut p, &mut v, f, &items);
+            assert_eq!(acks(&out), vec![want], "{what}");
+            assert!(
+                out.iter()
+                    .any(|o| matches!(o, Out::Text(_, t) if t.starts_with("geofence refused"))),
+                "{what}: STATUSTEXT says why: {out:?}"
+            );
+            assert_eq!(v.fence().id(), id, "{what}: stored fence unchanged");
+            assert_eq!(v.fence().raw().len(), 5);
+            assert!(!p.busy());
+        }
+        // A fence item is not a rally point.
+        let out = upload_typed(
+            &mut p,
+            &mut v,
+            MAV_MISSION_TYPE_RALLY,
+            &[geo_item(
+                0,
+                MAV_MISSION_TYPE_RALLY,
+                MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION,
+                5.0,
+                0.0,
+                0.0,
+            )],
+        );
+        assert_eq!(acks(&out), vec![MavMissionResult::MAV_MISSION_UNSUPPORTED]);
+        assert!(v.rally().raw().is_empty());
     }
 }

@@ -610,7 +610,9 @@ impl Shell {
                         | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE
                         | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
                         | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_GLOBAL_INT
-                        | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_MAVLINK2;
+                        | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_MAVLINK2
+                        | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_MISSION_FENCE
+                        | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_MISSION_RALLY;
                     let mut custom = [0u8; 8];
                     custom.copy_from_slice(b"mpcsitl\0");
                     self.links[link].send(&MavMessage::AUTOPILOT_VERSION(AUTOPILOT_VERSION_DATA {

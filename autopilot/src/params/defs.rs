@@ -59,5 +59,12 @@ pub const DEFS: &[ParamDef] = &[
     ParamDef { name: "COM_OBL_RC_ACT", kind: Int, default: 0.0, min: 0.0, max: 5.0, unit: "", mutability: Runtime,
         doc: "Action on offboard loss (PX4 values): 0 position, 1 altitude, 2 manual (without sticks all hold position), 3 return, 4 land, 5 hold" },
     ParamDef { name: "COM_PLANT_LOSS_T", kind: Real, default: 1.0, min: 0.1, max: 60.0, unit: "s", mutability: Runtime, doc: "Plant link loss timeout (wall clock)" },
+    // Geofence (PX4's names, values and defaults).
+    ParamDef { name: "GF_ACTION", kind: Int, default: 2.0, min: 0.0, max: 5.0, unit: "", mutability: Runtime,
+        doc: "Geofence breach action (PX4 values): 0 none, 1 warning, 2 hold, 3 return, 4 terminate (motors off), 5 land; also refuses arming outside the fence unless 0" },
+    ParamDef { name: "GF_MAX_HOR_DIST", kind: Real, default: 0.0, min: 0.0, max: 10000.0, unit: "m", mutability: Runtime,
+        doc: "Largest horizontal distance from home before a geofence breach; 0 = off" },
+    ParamDef { name: "GF_MAX_VER_DIST", kind: Real, default: 0.0, min: 0.0, max: 10000.0, unit: "m", mutability: Runtime,
+        doc: "Largest height above home before a geofence breach; 0 = off" },
     ParamDef { name: "BAT_CAPACITY", kind: Real, default: 10000.0, min: 100.0, max: 100000.0, unit: "mAh", mutability: Runtime, doc: "Simulated battery capacity" },
 ];

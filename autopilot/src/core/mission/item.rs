@@ -246,7 +246,8 @@ fn bad(seq: u16, index: u8, why: impl Into<String>) -> ItemError {
 }
 
 impl RawItem {
-    fn pos(&self) -> Result<ItemPos, ItemError> {
+    /// The global position of a positional item (frame, lat/lon range, finite altitude checked).
+    pub fn pos(&self) -> Result<ItemPos, ItemError> {
         let alt_ref = match self.frame {
             frame::GLOBAL | frame::GLOBAL_INT => AltRef::Amsl,
             frame::GLOBAL_RELATIVE_ALT | frame::GLOBAL_RELATIVE_ALT_INT => AltRef::RelHome,
