@@ -223,3 +223,55 @@ fn arming_is_refused_outside_an_inclusion_fence_unless_gf_action_is_0() {
     v.request(Request::Arm).unwrap();
     assert!(v.armed());
 }
+
+#[test]
+fn simple_limits_land_beyond_gf_max_hor_dist_and_terminate_above_gf_max_ver_dist() {
+    // GF_ACTION 5 (land) on GF_MAX_HOR_DIST, no fence uploaded.
+    let mut p = ParamTable::new();
+    p.set("GF_ACTION", 5.0, false).unwrap();
+    p.set("GF_MAX_HOR_DIST", 6.0, false).unwrap();
+    let mut v = common::vehicle_with(p);
+    let (mut sim, mut notes) = (Sim::new(), vec![]);
+    airborne(&mut v, &mut sim, &mut notes);
+    let g = LocalOrigin(ORIGIN).to_geo(&Vector3::new(20.0, 0.0, 0.0));
+    v.request(Request::Reposition {
+        lat_deg: Some(g.lat_deg),
+        lon_deg: Some(g.lon_deg),
+        alt_amsl_m: None,
+        heading_rad: None,
+    })
+    .unwrap();
+    assert!(
+        run_until(&mut v, &mut sim, 40.0, &mut notes, |v, _| v.state()
+            == State::Land),
+        "{:?}",
+        texts(&notes)
+    );
+    assert!(texts(&notes)
+        .iter()
+        .any(|t| t.contains("GF_MAX_HOR_DIST") && t.contains("Land")));
+    assert!(run_until(&mut v, &mut sim, 60.0, &mut notes, |v, _| !v.armed()));
+    let e = east(&sim);
+    assert!(e > 6.0 && e < 15.0, "landed {e:.1} m east");
+
+    // GF_ACTION 4 (terminate) on GF_MAX_VER_DIST: motors off during the climb.
+    let mut p = ParamTable::new();
+    p.set("GF_ACTION", 4.0, false).unwrap();
+    p.set("GF_MAX_VER_DIST", 1.5, false).unwrap();
+    let mut v = common::vehicle_with(p);
+    let (mut sim, mut notes) = (Sim::new(), vec![]);
+    run_until(&mut v, &mut sim, 0.5, &mut notes, |_, _| false);
+    v.request(Request::Arm).unwrap();
+    v.request(Request::Takeoff { rel_alt_m: None }).unwrap();
+    let mut top: f64 = 0.0;
+    assert!(run_until(&mut v, &mut sim, 30.0, &mut notes, |v, s| {
+        top = top.max(s.x[ix::Z]);
+        !v.armed()
+    }));
+    assert!(
+        top > 1.5 && top < 2.2,
+        "terminated at {top:.2} m (limit 1.5 m)"
+    );
+    assert_eq!(v.actuators(), quad_model::Input4::zeros());
+    assert!(texts(&notes).iter().any(|t| t.contains("Terminate")));
+}
