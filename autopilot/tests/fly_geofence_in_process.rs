@@ -213,6 +213,10 @@ fn arming_is_refused_outside_an_inclusion_fence_unless_gf_action_is_0() {
         r => panic!("armed outside the fence: {r:?}"),
     }
     assert!(!v.armed());
+    assert!(
+        !v.prearm().armable(),
+        "SYS_STATUS / MAVSDK is_armable say so too"
+    );
     // Inside the fence it arms.
     v.store_fence(square_fence(0.0, 10.0)).unwrap();
     v.request(Request::Arm).unwrap();

@@ -453,6 +453,7 @@ impl Vehicle {
             estimate_valid: self.x.is_some(),
             home_set: self.home.is_some(),
             controller_ready: self.cascade.is_some(),
+            geofence_breach: self.geofence_arm_check(),
         }
     }
     /// Controller internals.
@@ -712,12 +713,7 @@ impl Vehicle {
     /// A ground-station request. Idempotent where the state already matches.
     pub fn request(&mut self, r: Request) -> Result<(), Denied> {
         match r {
-            Request::Arm => {
-                if !self.armed() {
-                    self.geofence_arm_check()?;
-                }
-                self.apply(Event::Arm)
-            }
+            Request::Arm => self.apply(Event::Arm),
             Request::Disarm { force } => self.apply(Event::Disarm { force }),
             Request::Takeoff { rel_alt_m } => {
                 if self.state == State::Takeoff && rel_alt_m.is_none() {
@@ -890,20 +886,15 @@ impl Vehicle {
     }
 
     /// PX4 refuses to arm outside an inclusion fence (or inside an exclusion zone) unless
-    /// `GF_ACTION` is 0.
-    fn geofence_arm_check(&self) -> Result<(), Denied> {
+    /// `GF_ACTION` is 0: the breach, if so.
+    fn geofence_arm_check(&self) -> Option<String> {
         let action = geofence::Action::from_param(self.params.get("GF_ACTION"));
-        let Some(x) = self.x.as_ref() else {
-            return Ok(()); // the pre-arm checks refuse this already
-        };
+        let x = self.x.as_ref()?;
         if action == geofence::Action::None {
-            return Ok(());
+            return None;
         }
         let pos = Vector3::new(x[ix::X], x[ix::Y], x[ix::Z]);
-        match geofence::zone_breach(self.fence.get(), &self.origin, &pos) {
-            Some(b) => Err(Denied::PreArm(format!("vehicle {b} (geofence)"))),
-            None => Ok(()),
-        }
+        geofence::zone_breach(self.fence.get(), &self.origin, &pos).map(|b| b.to_string())
     }
 
     /// The breach check of every navigation step in the air, and `GF_ACTION` when a breach

@@ -11,6 +11,9 @@ pub struct PreArm {
     pub home_set: bool,
     /// The controller was built.
     pub controller_ready: bool,
+    /// Why the position breaks the geofence (PX4 refuses to arm outside it unless `GF_ACTION`
+    /// is 0); None when inside or off.
+    pub geofence_breach: Option<String>,
 }
 
 impl PreArm {
@@ -21,6 +24,7 @@ impl PreArm {
             estimate_valid: true,
             home_set: true,
             controller_ready: true,
+            geofence_breach: None,
         }
     }
 
@@ -37,6 +41,9 @@ impl PreArm {
         }
         if !self.controller_ready {
             return Err("controller not ready".into());
+        }
+        if let Some(b) = &self.geofence_breach {
+            return Err(format!("vehicle {b} (geofence)"));
         }
         Ok(())
     }
