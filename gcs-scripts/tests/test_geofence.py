@@ -116,3 +116,37 @@ def test_geofence_upload_download_clear_and_a_goto_stopped_at_the_fence(sim):
     max_east = max(truth["x"])
     print(f"max east {max_east:.2f} m")
     assert HALF_M < max_east < HALF_M + 9.0, f"went {max_east:.1f} m east (fence at {HALF_M} m, goto at 20 m)"
+
+
+def test_fence_capabilities_params_and_arming_refused_outside_pymavlink(sim):
+    """AUTOPILOT_VERSION announces fence and rally; GF_* read as PX4's; arming outside an
+    inclusion circle is refused until GF_ACTION is 0."""
+    from mpc_gcs.link import Link, mav
+    from mpc_gcs.missions import Item
+
+    gcs = Link(sim.gcs_url)
+    try:
+        gcs.wait_heartbeat(30.0)
+        assert gcs.command_long(mav.MAV_CMD_REQUEST_MESSAGE, 148) == mav.MAV_RESULT_ACCEPTED
+        gcs.wait_wall("AUTOPILOT_VERSION", lambda m: True, 3.0, types=["AUTOPILOT_VERSION"])
+        caps = gcs.last["AUTOPILOT_VERSION"].capabilities
+        assert caps & mav.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE
+        assert caps & mav.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY
+        assert gcs.param_get("GF_ACTION").value == 2  # PX4's default: hold
+        assert gcs.param_get("GF_MAX_HOR_DIST").value == 0.0
+        gcs.wait_wall("GLOBAL_POSITION_INT", lambda m: True, 10.0, types=["GLOBAL_POSITION_INT"])
+        p = gcs.last["GLOBAL_POSITION_INT"]
+        home = GeoPoint(p.lat * 1e-7, p.lon * 1e-7, p.alt * 1e-3)
+        far = GeoPoint.from_local_enu(home, 100.0, 0.0, 0.0)
+        circle = Item(command=5003, frame=5, param1=20.0, x=far.lat_deg, y=far.lon_deg)
+        assert gcs.mission_upload([circle], mission_type=1) == mav.MAV_MISSION_ACCEPTED
+        back = gcs.mission_download(mission_type=1)
+        assert [(it.command, it.param1) for it in back] == [(5003, 20.0)]
+        assert gcs.arm() != mav.MAV_RESULT_ACCEPTED
+        gcs.spin_wall(0.5)
+        assert not gcs.armed()
+        assert gcs.param_set("GF_ACTION", 0, mav.MAV_PARAM_TYPE_INT32).value == 0
+        assert gcs.arm() == mav.MAV_RESULT_ACCEPTED
+        assert gcs.arm(False) == mav.MAV_RESULT_ACCEPTED
+    finally:
+        gcs.close()
