@@ -5,11 +5,9 @@
 //!   reading their `listening` lines; children are killed on drop.
 //! - [`client`]: an async ground station: heartbeats, commands with ACK and retries, mission
 //!   upload/download, parameters, telemetry watch and waits on vehicle time.
-//! - [`truth`]: the plant's truth log (CSV) for checks against ground truth.
 
 pub mod client;
 pub mod procs;
-pub mod truth;
 
 pub use client::{Client, ClientError, Item};
 pub use procs::{HarnessError, Program, Sitl, SitlOptions};

@@ -4,8 +4,8 @@
 
 use mavlink::dialects::common::*;
 use quad_model::geo::GeoPoint;
-use sitl_harness::truth::TruthLog;
 use sitl_harness::{Program, Sitl, SitlOptions};
+use sitl_plant::truth_log;
 use std::time::Duration;
 
 fn programs() -> (Program, Program) {
@@ -113,11 +113,12 @@ async fn arm_takeoff_mission_rtl_land_against_truth() {
 
     // Ground truth.
     let path = sitl.stop().await;
-    let t = TruthLog::read(&path).expect("truth log");
-    assert!(t.len > 1000, "truth rows {}", t.len);
-    let (x, y, z) = (t.col("x"), t.col("y"), t.col("z"));
+    let t = truth_log::read(&path).expect("truth log");
+    assert!(t.len() > 1000, "truth rows {}", t.len());
+    let axis = |k: usize| -> Vec<f64> { t.iter().map(|s| s.pos_enu_m[k]).collect() };
+    let (x, y, z) = (axis(0), axis(1), axis(2));
     for (e, n, alt) in wps {
-        let closest = (0..t.len)
+        let closest = (0..t.len())
             .map(|i| ((x[i] - e).powi(2) + (y[i] - n).powi(2) + (z[i] - alt).powi(2)).sqrt())
             .fold(f64::INFINITY, f64::min);
         assert!(
@@ -145,22 +146,23 @@ async fn arm_takeoff_mission_rtl_land_against_truth() {
         zmax > 4.5 && zmax < 6.0,
         "RTL climbs to RTL_RETURN_ALT (5 m): max z {zmax}"
     );
-    let last = t.len - 1;
+    let last = t.len() - 1;
     assert!(
         (x[last].powi(2) + y[last].powi(2)).sqrt() < 1.0,
         "landed at home: ({}, {})",
         x[last],
         y[last]
     );
-    assert_eq!(t.col("landed")[last], 1.0, "on the ground at the end");
-    assert_eq!(t.col("u1")[last], 0.0, "rotors off after auto-disarm");
-    let max_tilt = (0..t.len)
-        .map(|i| t.col("roll")[i].abs().max(t.col("pitch")[i].abs()))
+    assert!(t[last].landed, "on the ground at the end");
+    assert_eq!(t[last].u[0], 0.0, "rotors off after auto-disarm");
+    let max_tilt = t
+        .iter()
+        .map(|s| s.roll_pitch_rad[0].abs().max(s.roll_pitch_rad[1].abs()))
         .fold(0.0, f64::max);
     assert!(max_tilt < 0.15, "max tilt {max_tilt} rad");
     eprintln!(
         "truth: {} rows, {:.1} s simulated, max z {zmax:.2} m, max tilt {max_tilt:.4} rad",
-        t.len,
-        t.col("t_s")[last]
+        t.len(),
+        t[last].t_s
     );
 }

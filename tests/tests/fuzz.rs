@@ -8,8 +8,8 @@ use mavlink::dialects::common::*;
 use mavlink::{MavHeader, Message};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use sitl_harness::truth::TruthLog;
 use sitl_harness::{Program, Sitl, SitlOptions};
+use sitl_plant::truth_log;
 use std::net::SocketAddr;
 use std::time::Duration;
 use tokio::net::UdpSocket;
@@ -296,10 +296,10 @@ async fn hostile_input_on_every_port_then_fly() {
     .await
     .unwrap();
 
-    let t = TruthLog::read(&sitl.stop().await).unwrap();
-    let zmax = t.col("z").iter().cloned().fold(0.0, f64::max);
+    let t = truth_log::read(&sitl.stop().await).unwrap();
+    let zmax = t.iter().map(|s| s.pos_enu_m[2]).fold(0.0, f64::max);
     assert!(zmax > 1.8 && zmax < 2.5, "truth altitude {zmax}");
-    assert_eq!(t.col("landed")[t.len - 1], 1.0);
+    assert!(t.last().is_some_and(|s| s.landed));
 }
 
 /// Read raw datagrams until a COMMAND_ACK (id 77) for `command` arrives; its result byte.

@@ -5,8 +5,8 @@
 //! input (foreign target system, unsupported frames, attitude targets, NaN) never starts it.
 
 use mavlink::dialects::common::*;
-use sitl_harness::truth::TruthLog;
 use sitl_harness::{Client, Program, Sitl, SitlOptions};
+use sitl_plant::truth_log;
 use std::time::Duration;
 
 fn programs() -> (Program, Program) {
@@ -317,16 +317,22 @@ async fn offboard_goto_velocity_loss_failsafe_against_truth() {
 
     // Truth (ENU): the goto point (3 N, 2 E, 3 up) is (2, 3, 3) in the plant's frame.
     let path = sitl.stop().await;
-    let t = TruthLog::read(&path).expect("truth log");
-    let (x, y, z) = (t.col("x"), t.col("y"), t.col("z"));
-    let closest = (0..t.len)
-        .map(|i| ((x[i] - 2.0).powi(2) + (y[i] - 3.0).powi(2) + (z[i] - 3.0).powi(2)).sqrt())
+    let t = truth_log::read(&path).expect("truth log");
+    let closest = t
+        .iter()
+        .map(|s| {
+            let [x, y, z] = s.pos_enu_m;
+            ((x - 2.0).powi(2) + (y - 3.0).powi(2) + (z - 3.0).powi(2)).sqrt()
+        })
         .fold(f64::INFINITY, f64::min);
     assert!(
         closest < 0.3,
         "truth came within {closest:.3} m of the goto point"
     );
-    let xmax = x.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+    let xmax = t
+        .iter()
+        .map(|s| s.pos_enu_m[0])
+        .fold(f64::NEG_INFINITY, f64::max);
     assert!(
         xmax > 5.0,
         "the velocity setpoint moved it east: max x {xmax:.2}"
