@@ -10,34 +10,10 @@ use autopilot::control::trajectory::PolylineTrajectory;
 use autopilot::control::{Cascade, CascadeConfig, RefPoint, StepPath};
 use nalgebra::Vector3;
 use quad_model::{rk4_step, Params, State12};
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-
-struct Counting;
-
-static COUNTING: AtomicBool = AtomicBool::new(false);
-static ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        if COUNTING.load(Ordering::Relaxed) {
-            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        }
-        System.alloc(layout)
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        System.dealloc(ptr, layout)
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        if COUNTING.load(Ordering::Relaxed) {
-            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        }
-        System.realloc(ptr, layout, new_size)
-    }
-}
+mod alloc_counter;
 
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: alloc_counter::Counting = alloc_counter::Counting;
 
 #[test]
 fn cascade_step_does_not_allocate_on_the_shortcut_or_the_qp_path() {
@@ -70,11 +46,7 @@ fn cascade_step_does_not_allocate_on_the_shortcut_or_the_qp_path() {
                 yaw_rad: 0.0,
             };
         }
-        ALLOCATIONS.store(0, Ordering::Relaxed);
-        COUNTING.store(true, Ordering::Relaxed);
-        let out = cascade.step(t, &x, &refs);
-        COUNTING.store(false, Ordering::Relaxed);
-        let count = ALLOCATIONS.load(Ordering::Relaxed);
+        let (out, count) = alloc_counter::count(|| cascade.step(t, &x, &refs));
         let diag = cascade.diagnostics();
         for path in diag.path.iter().flatten() {
             match path {
