@@ -429,3 +429,38 @@ fn switching_to_the_nmpc_anywhere_in_the_mission_keeps_the_vehicle_upright() {
 fn switching_to_the_cascade_anywhere_in_the_mission_keeps_the_vehicle_upright() {
     switching_anywhere_in_the_mission_keeps_the_vehicle_upright(1.0, 0.0);
 }
+
+/// A 90 degree heading change (DO_REPOSITION with a heading, as MAVSDK's goto sends it): the
+/// planner ramps the heading at MPC_YAW_RATE (20 deg/s, 4.5 s), and either controller follows
+/// it, within 2 degrees 6 s after the command. (The NMPC took 9.3 s before its reference
+/// carried the ramp's yaw rate.)
+#[test]
+fn both_controllers_follow_a_heading_change() {
+    for controller in [0.0, 1.0] {
+        let mut v = common::vehicle();
+        v.params.set("MPC_CONTROLLER", controller, false).unwrap();
+        let mut sim = Sim::new();
+        let mut notes = vec![];
+        run_until(&mut v, &mut sim, 0.5, &mut notes, |_, _| false);
+        v.request(Request::Arm).unwrap();
+        v.request(Request::Takeoff { rel_alt_m: None }).unwrap();
+        assert!(run_until(&mut v, &mut sim, 30.0, &mut notes, |v, _| v
+            .state()
+            == State::Hold));
+        // Heading north is model yaw +pi/2 (ENU, from east).
+        v.request(Request::Reposition {
+            lat_deg: None,
+            lon_deg: None,
+            alt_amsl_m: None,
+            heading_rad: Some(0.0),
+        })
+        .unwrap();
+        run_until(&mut v, &mut sim, 6.0, &mut notes, |_, _| false);
+        let err = (sim.x[ix::YAW] - std::f64::consts::FRAC_PI_2).abs();
+        assert!(
+            err < 2f64.to_radians(),
+            "MPC_CONTROLLER {controller}: heading off by {:.1} deg after 6 s",
+            err.to_degrees()
+        );
+    }
+}

@@ -127,3 +127,40 @@ fn soft_tilt_limit_reduces_the_tilt() {
     assert!(limited < free * 0.8, "{limited} vs {free}");
     assert!(limited < 0.05 * 1.05, "soft limit overshoot: {limited}");
 }
+
+/// A heading reference that crosses ±pi (3.0 -> 3.3 rad, i.e. to -2.98), with the estimate's
+/// yaw wrapped to (-pi, pi] as it arrives over MAVLink: the NMPC turns the short way, 0.3 rad,
+/// instead of the 6 rad the raw numbers suggest.
+#[test]
+fn nmpc_turns_the_short_way_across_the_wrap() {
+    use autopilot::control::RefPoint;
+    use nalgebra::Vector3;
+    use quad_model::angle::wrap_pi;
+    fn reference(t: f64) -> RefPoint {
+        RefPoint {
+            pos_enu_m: Vector3::new(0.0, 0.0, 1.0),
+            yaw_rad: wrap_pi(3.0 + 0.1 * t.min(3.0)),
+        }
+    }
+    let mut plant = Plant::nominal();
+    plant.x[ix::Z] = 1.0;
+    plant.x[ix::YAW] = 3.0;
+    let mut sw = Switcher::new(&offline_config(ControllerKind::Nonlinear, 20)).unwrap();
+    let log = fly(&mut plant, TS, 20, 150, reference, |t, x, r| {
+        let mut wrapped = *x;
+        wrapped[ix::YAW] = wrap_pi(x[ix::YAW]);
+        sw.step(t, &wrapped, r).u
+    });
+    let max_rate = log
+        .iter()
+        .map(|row| row.x[ix::WZ].abs())
+        .fold(0.0, f64::max);
+    let last = log.last().unwrap();
+    assert!(max_rate < 0.3, "yaw rate {max_rate} rad/s");
+    assert!(
+        wrap_pi(last.x[ix::YAW] - 3.3).abs() < 0.01,
+        "heading {}",
+        last.x[ix::YAW]
+    );
+    assert_eq!(sw.stats().fallbacks, 0);
+}

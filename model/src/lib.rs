@@ -16,6 +16,7 @@
 //! Frames: world ENU (x east, y north, z up); Euler angles roll α, pitch β, yaw γ with
 //! R = Rx(α)·Ry(β)·Rz(γ) body to world; the Euler rates equal the body rates (the course's simplification).
 
+pub mod angle;
 pub mod discrete;
 pub mod dynamics;
 pub mod frames;

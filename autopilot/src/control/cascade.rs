@@ -5,7 +5,6 @@ use super::observer::{extra_mass_kg, DisturbanceObserver};
 use super::subsystem::{StepPath, SubsystemMpc, SubsystemSetup};
 use super::{CascadeConfig, ControlError, ControlOutput, RefPoint};
 use quad_model::{recombine, trim_input, Axis, Params, State12, Subsystem};
-use std::f64::consts::PI;
 
 /// Telemetry of the controller: the latest step and running counts since build or `reset`.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -162,7 +161,7 @@ impl Cascade {
             self.refs[0][k] = p[0];
             self.refs[1][k] = p[1];
             self.refs[2][k] = p[2];
-            let yaw = prev_yaw + wrap_pi(yaw - prev_yaw);
+            let yaw = quad_model::angle::nearest_branch(yaw, prev_yaw);
             self.refs[3][k] = yaw;
             prev_yaw = yaw;
         }
@@ -229,8 +228,4 @@ impl Cascade {
             fallback,
         }
     }
-}
-
-fn wrap_pi(a: f64) -> f64 {
-    (a + PI).rem_euclid(2.0 * PI) - PI
 }

@@ -60,15 +60,7 @@ pub fn heading_from_yaw_enu(yaw_rad: f64) -> f64 {
     (std::f64::consts::FRAC_PI_2 - yaw_rad).rem_euclid(std::f64::consts::TAU)
 }
 
-/// Wrap an angle to (-pi, pi].
-pub fn wrap_pi(a: f64) -> f64 {
-    let w = a.rem_euclid(std::f64::consts::TAU);
-    if w > std::f64::consts::PI {
-        w - std::f64::consts::TAU
-    } else {
-        w
-    }
-}
+pub use quad_model::angle::wrap_pi;
 
 #[cfg(test)]
 mod tests {

@@ -10,6 +10,9 @@ use clarabel::solver::{
 use nalgebra::{DMatrix, DVector, SMatrix, Vector3};
 use quad_model::{ix, Input4, Params, State12};
 
+/// Largest yaw-rate reference taken from the reference's heading changes, rad/s.
+const YAW_RATE_FEEDFORWARD_MAX: f64 = 1.0;
+
 /// Slew bound that can never be active (twice the input range).
 const SLEW_INACTIVE: f64 = 3.0;
 
@@ -80,6 +83,8 @@ pub struct Nmpc {
     force_enu_n: Vector3<f64>,
     last_x: Option<State12>,
     slew_limit: Option<f64>,
+    /// The reference yaws of the last `prepare`, unwrapped along the horizon (N + 1).
+    ref_yaw: Vec<f64>,
 }
 
 impl Nmpc {
@@ -285,6 +290,7 @@ impl Nmpc {
             force_enu_n: Vector3::zeros(),
             last_x: None,
             slew_limit: None,
+            ref_yaw: vec![0.0; n + 1],
         })
     }
 
@@ -433,14 +439,25 @@ impl Nmpc {
         }
 
         // Linear cost terms.
+        // Reference yaws on the branch of the plan's: the estimate, the plan and the reference
+        // may each read a heading near ±pi on a different side of the wrap.
+        let mut yaw_near = self.xbar[0][ix::YAW];
+        // Taken out of `self` for the loop below (no allocation) and put back after it.
+        let mut ref_yaw_buf = std::mem::take(&mut self.ref_yaw);
+        for (k, y) in ref_yaw_buf.iter_mut().enumerate() {
+            let r = reference.get(k.min(reference.len().saturating_sub(1)));
+            *y = quad_model::angle::nearest_branch(r.map_or(yaw_near, |r| r.yaw_rad), yaw_near);
+            yaw_near = *y;
+        }
+        let ref_yaw = &ref_yaw_buf;
         let refs = |k: usize| -> RefPoint {
-            reference
+            let pos = reference
                 .get(k.min(reference.len().saturating_sub(1)))
-                .copied()
-                .unwrap_or(RefPoint {
-                    pos_enu_m: Vector3::zeros(),
-                    yaw_rad: 0.0,
-                })
+                .map_or(Vector3::zeros(), |r| r.pos_enu_m);
+            RefPoint {
+                pos_enu_m: pos,
+                yaw_rad: ref_yaw[k.min(ref_yaw.len() - 1)],
+            }
         };
         // Direction of the path at stage k: the reference's own motion there, if it moves.
         let reference_dir = |k: usize| -> Option<nalgebra::Vector2<f64>> {
@@ -464,6 +481,11 @@ impl Nmpc {
                 for a in 0..3 {
                     xr[ix::VX + a] = v[a].clamp(-vmax, vmax);
                 }
+                // The yaw rate the reference turns at (the planner ramps headings within
+                // MPC_YAW_RATE): without it the yaw-rate weight held the turn back, 0.39 rad
+                // behind a 20 deg/s ramp.
+                let wz = (refs(kb).yaw_rad - refs(ka).yaw_rad) / span;
+                xr[ix::WZ] = wz.clamp(-YAW_RATE_FEEDFORWARD_MAX, YAW_RATE_FEEDFORWARD_MAX);
             }
             let xo = self.layout.x(k);
             if k < n {
@@ -484,6 +506,7 @@ impl Nmpc {
                 self.q[xo..xo + NX].copy_from_slice(g.as_slice());
             }
         }
+        self.ref_yaw = ref_yaw_buf;
         let u0 = self.layout.u(0);
         for i in 0..NU {
             self.q[u0 + i] -= c.r_rate * self.u_prev[i];
@@ -527,7 +550,10 @@ impl Nmpc {
             return self.failed(fallback_u, NmpcStatus::NotPrepared, 0);
         }
         self.prepared = false;
-        self.b[..NX].copy_from_slice(x_est.as_slice());
+        // The estimate's heading on the plan's branch (see `prepare`).
+        let mut x0 = *x_est;
+        x0[ix::YAW] = quad_model::angle::nearest_branch(x_est[ix::YAW], self.xbar[0][ix::YAW]);
+        self.b[..NX].copy_from_slice(x0.as_slice());
         if self.solver.update_b(&self.b).is_err() {
             return self.failed(fallback_u, NmpcStatus::NotPrepared, 0);
         }
