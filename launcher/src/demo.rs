@@ -32,7 +32,7 @@ pub struct DemoArgs {
     #[arg(long, default_value_t = 20.0)]
     pub payload_at: f64,
     /// Thrust bias added to every rotor (the course's case is -0.1).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub bias: Option<f64>,
     /// When the bias starts, simulated s.
     #[arg(long, default_value_t = 0.0)]

@@ -70,3 +70,22 @@ fn main() -> ExitCode {
         Cmd::Sim(a) => report(runtime().block_on(sim::run(program, a))),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_course_bias_is_negative_and_parses_as_written() {
+        for sub in ["demo", "sim"] {
+            let cli = Cli::try_parse_from(["mpc-sitl", sub, "--bias", "-0.1"])
+                .unwrap_or_else(|e| panic!("{sub} --bias -0.1: {e}"));
+            let bias = match cli.cmd {
+                Cmd::Demo(a) => a.bias,
+                Cmd::Sim(a) => a.bias,
+                _ => None,
+            };
+            assert_eq!(bias, Some(-0.1), "{sub}");
+        }
+    }
+}

@@ -29,7 +29,7 @@ pub struct SimArgs {
     #[arg(long, default_value_t = 0.0)]
     pub payload_at: f64,
     /// Thrust bias added to every rotor.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub bias: Option<f64>,
     /// When the bias starts, simulated s.
     #[arg(long, default_value_t = 0.0)]
