@@ -110,6 +110,15 @@ impl Nmpc {
                 "weights must be >= 0, r > 0, cross factors >= 1".into(),
             ));
         }
+        let q = &c.q_diag;
+        if (c.cross_track_factor > 1.0 || c.cross_velocity_factor > 1.0)
+            && (q[ix::X] != q[ix::Y] || q[ix::VX] != q[ix::VY])
+        {
+            // The path frame rotates the horizontal block, so it has one weight for x and y.
+            return Err(NmpcError::Config(
+                "path-frame weights need equal x / y and vx / vy weights".into(),
+            ));
+        }
         if let Some(lim) = c.tilt_limit_rad {
             if lim <= 0.0 {
                 return Err(NmpcError::Config("tilt_limit_rad must be > 0".into()));
@@ -186,7 +195,7 @@ impl Nmpc {
             }
         }
         let (p_mat, p_slots) = pb.build(nv, nv);
-        // Per stage: slots of (x,x), (y,y), (x,y).
+        // Per stage: slots of (x,x), (y,y), (x,y), then (vx,vx), (vy,vy), (vx,vy).
         let slot_pxy = h_xy.iter().map(|&h| p_slots[h]).collect();
         let p_nz = p_mat.nzval.clone();
 
@@ -642,11 +651,18 @@ impl Nmpc {
         moving: Option<nalgebra::Vector2<f64>>,
     ) -> nalgebra::Matrix2<f64> {
         let c = &self.config;
-        let (q, f) = if pair == 0 {
-            (c.q_diag[ix::X], c.cross_track_factor)
+        // `new` checks that the two weights of a pair are equal whenever f > 1.
+        let (a, b) = if pair == 0 {
+            (ix::X, ix::Y)
         } else {
-            (c.q_diag[ix::VX], c.cross_velocity_factor)
+            (ix::VX, ix::VY)
         };
+        let (q, f) = if pair == 0 {
+            (c.q_diag[a], c.cross_track_factor)
+        } else {
+            (c.q_diag[a], c.cross_velocity_factor)
+        };
+        let isotropic = nalgebra::Matrix2::new(c.q_diag[a], 0.0, 0.0, c.q_diag[b]);
         let to_ref = || {
             let planned = nalgebra::Vector2::new(self.xbar[k][ix::X], self.xbar[k][ix::Y]);
             (nalgebra::Vector2::new(xr[ix::X], xr[ix::Y]) - planned).try_normalize(1e-3)
@@ -656,7 +672,7 @@ impl Nmpc {
                 let along = d * d.transpose();
                 (along + (nalgebra::Matrix2::identity() - along) * f) * q
             }
-            _ => nalgebra::Matrix2::identity() * q,
+            _ => isotropic,
         };
         let s = &self.slot_pxy[6 * k + 3 * pair..6 * k + 3 * pair + 3];
         self.p_nz[s[0]] = w[(0, 0)];
@@ -676,5 +692,36 @@ impl Nmpc {
             iterations,
             softened: 0,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bad_configurations_are_refused_not_built() {
+        let ok = NmpcConfig::default();
+        assert!(Nmpc::new(&ok).is_ok());
+        let mut uneven = ok.clone();
+        uneven.q_diag[ix::Y] *= 2.0;
+        let mut factor = ok.clone();
+        factor.cross_track_factor = 0.5;
+        let mut period = ok.clone();
+        period.time_limit_s = Some(ok.ts_s);
+        let mut horizon = ok.clone();
+        horizon.horizon = 1;
+        for bad in [uneven, factor, period, horizon] {
+            assert!(
+                matches!(Nmpc::new(&bad), Err(NmpcError::Config(_))),
+                "{bad:?}"
+            );
+        }
+        // Uneven x / y weights are fine without the path frame.
+        let mut isotropic = ok.clone();
+        isotropic.q_diag[ix::Y] *= 2.0;
+        isotropic.cross_track_factor = 1.0;
+        isotropic.cross_velocity_factor = 1.0;
+        assert!(Nmpc::new(&isotropic).is_ok());
     }
 }
