@@ -23,10 +23,7 @@ struct Recording {
 }
 
 fn record() -> Recording {
-    let config = CascadeConfig {
-        solver_time_fraction: 100.0,
-        ..CascadeConfig::default()
-    };
+    let config = CascadeConfig::offline();
     let (ts, n) = (config.ts_s, config.horizon);
     let path = PolylineTrajectory::letters(40.0);
     let reference = move |t: f64| {

@@ -24,16 +24,14 @@ fn seed_config(ts_s: f64) -> CascadeConfig {
         ts_s,
         q_diag: [vec![1.0; 4], vec![1.0; 4], vec![1.0; 2], vec![1.0; 2]],
         r: [10.0; 4],
-        solver_time_fraction: 100.0,
-        ..CascadeConfig::default()
+        ..CascadeConfig::offline()
     }
 }
 
 fn tuned_config(ts_s: f64) -> CascadeConfig {
     CascadeConfig {
         ts_s,
-        solver_time_fraction: 100.0,
-        ..CascadeConfig::default()
+        ..CascadeConfig::offline()
     }
 }
 

@@ -22,7 +22,7 @@ const TS: f64 = 0.1;
 type Res<T> = Result<T, Box<dyn Error>>;
 
 fn fly_linear(periods: usize, reference: fn(f64) -> RefPoint) -> Vec<LogRow> {
-    let mut cascade = Cascade::new(&CascadeConfig::default()).expect("cascade");
+    let mut cascade = Cascade::new(&CascadeConfig::offline()).expect("cascade");
     fly(
         &mut Plant::nominal(),
         TS,
@@ -46,7 +46,7 @@ fn fly_nmpc(
     let mut nmpc = Nmpc::new(&config).expect("nmpc");
     let mut observer = DisturbanceObserver::new(nmpc.model().clone(), 0.3);
     let (mut prep, mut feed, mut failures) = (Vec::new(), Vec::new(), 0);
-    let mut fallback = Cascade::new(&CascadeConfig::default()).expect("cascade");
+    let mut fallback = Cascade::new(&CascadeConfig::offline()).expect("cascade");
     let log = fly(
         &mut Plant::nominal(),
         TS,

@@ -17,10 +17,7 @@ static GLOBAL: alloc_counter::Counting = alloc_counter::Counting;
 
 #[test]
 fn cascade_step_does_not_allocate_on_the_shortcut_or_the_qp_path() {
-    let config = CascadeConfig {
-        solver_time_fraction: 100.0,
-        ..CascadeConfig::default()
-    };
+    let config = CascadeConfig::offline();
     let mut cascade = Cascade::new(&config).unwrap();
     let path = PolylineTrajectory::letters(40.0);
     let p = Params::nominal();

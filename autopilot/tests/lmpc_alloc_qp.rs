@@ -19,10 +19,7 @@ static GLOBAL: alloc_counter::Counting = alloc_counter::Counting;
 
 #[test]
 fn cascade_step_with_every_qp_on_clarabel_does_not_allocate() {
-    let config = CascadeConfig {
-        solver_time_fraction: 100.0,
-        ..CascadeConfig::default()
-    };
+    let config = CascadeConfig::offline();
     let mut cascade = Cascade::new(&config).unwrap();
     cascade.set_shortcut(false);
     let path = PolylineTrajectory::letters(40.0);

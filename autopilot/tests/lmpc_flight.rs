@@ -17,9 +17,7 @@ fn z_ref(t: f64) -> f64 {
 fn letters(ts_s: f64, plant: &Plant) -> FlightLog {
     let config = CascadeConfig {
         ts_s,
-        // offline: a loaded test machine must not turn into MaxTime fallbacks
-        solver_time_fraction: 100.0,
-        ..CascadeConfig::default()
+        ..CascadeConfig::offline()
     };
     let mut cascade = Cascade::new(&config).unwrap();
     let path = PolylineTrajectory::letters(T);
@@ -122,8 +120,7 @@ fn without_the_observer_the_bias_leaves_an_offset() {
     // the check above can fail: with offset-free z off the altitude never comes back
     let config = CascadeConfig {
         offset_free_z: false,
-        solver_time_fraction: 100.0,
-        ..CascadeConfig::default()
+        ..CascadeConfig::offline()
     };
     let mut cascade = Cascade::new(&config).unwrap();
     let hold = |_t: f64| RefPoint {
@@ -147,8 +144,7 @@ fn without_the_observer_the_bias_leaves_an_offset() {
 fn hover_with_imbalance(offset_free_xy: bool) -> (f64, Vec<f64>) {
     let config = CascadeConfig {
         offset_free_xy,
-        solver_time_fraction: 100.0,
-        ..CascadeConfig::default()
+        ..CascadeConfig::offline()
     };
     let mut cascade = Cascade::new(&config).unwrap();
     let target = Vector3::new(1.0, 1.0, 1.0);

@@ -16,7 +16,7 @@ fn fly_linear(
     periods: usize,
     reference: fn(f64) -> autopilot::control::RefPoint,
 ) -> Vec<LogRow> {
-    let config = CascadeConfig::default();
+    let config = CascadeConfig::offline();
     let mut cascade = Cascade::new(&config).unwrap();
     fly(plant, TS, config.horizon, periods, reference, |t, x, r| {
         cascade.step(t, x, r).u

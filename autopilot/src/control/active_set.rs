@@ -410,10 +410,7 @@ mod tests {
     /// (measured 2 of 400 x and 13 of 400 y steps when it was introduced).
     #[test]
     fn certified_moves_equal_clarabel_along_the_letters() {
-        let config = CascadeConfig {
-            solver_time_fraction: 1000.0,
-            ..CascadeConfig::default()
-        };
+        let config = CascadeConfig::offline();
         let (ts, n) = (config.ts_s, config.horizon);
         let path = PolylineTrajectory::letters(40.0);
         let reference = move |t: f64| {

@@ -62,6 +62,19 @@ pub struct CascadeConfig {
 }
 
 impl CascadeConfig {
+    /// The largest `solver_time_fraction`: in effect no wall-clock limit, iteration caps only.
+    pub const NO_TIME_LIMIT: f64 = 1000.0;
+
+    /// The default tuning without a wall-clock limit on the solves, for offline flights (tests,
+    /// figures, benchmarks): a loaded machine cannot turn a slow solve into a `MaxTime` fallback,
+    /// so the result does not depend on it. The vehicle keeps its limit (`MPC_SOLVE_FRAC`).
+    pub fn offline() -> Self {
+        Self {
+            solver_time_fraction: Self::NO_TIME_LIMIT,
+            ..Self::default()
+        }
+    }
+
     /// Check ranges (the QPs are built only from a valid configuration).
     pub fn validate(&self) -> Result<(), ControlError> {
         let bad = |m: &str| Err(ControlError::Config(m.into()));
@@ -85,7 +98,7 @@ impl CascadeConfig {
                 return bad("terminal_input_margin must leave the origin inside the input box");
             }
         }
-        if !(self.solver_time_fraction > 0.0 && self.solver_time_fraction <= 1000.0) {
+        if !(self.solver_time_fraction > 0.0 && self.solver_time_fraction <= Self::NO_TIME_LIMIT) {
             return bad("solver_time_fraction must be in (0, 1000]");
         }
         Ok(())

@@ -271,10 +271,10 @@ impl Vehicle {
                 p.get("MPC_OBS_P2"),
                 p.get("MPC_OBS_P3"),
             ],
-            // 0 means no limit: the largest fraction the cascade takes, 1000 periods.
+            // 0 means no limit.
             solver_time_fraction: match p.get("MPC_SOLVE_FRAC") {
                 f if f > 0.0 => f,
-                _ => 1000.0,
+                _ => CascadeConfig::NO_TIME_LIMIT,
             },
             ..CascadeConfig::default()
         }

@@ -4,7 +4,7 @@
 //! Deterministic and clock-free like the rest of the core: time is the loop counter.
 
 use super::{ControllerKind, NmpcConfig, SwitcherConfig};
-use crate::control::RefPoint;
+use crate::control::{CascadeConfig, RefPoint};
 use nalgebra::{Vector2, Vector3};
 use quad_model::letters::{cumulative_length_m, CORNERS_M, COURSE_DURATION_S};
 use quad_model::{ix, rk4_step, Input4, Params, State12};
@@ -96,10 +96,11 @@ impl Plant {
     }
 }
 
-/// A switcher configuration for offline flights: no solver time limit, so the outcome is the
-/// same on a loaded machine (the limit stays in force on the vehicle).
+/// A switcher configuration for offline flights: no solver time limit in either controller, so
+/// the outcome is the same on a loaded machine (the limit stays in force on the vehicle).
 pub fn offline_config(initial: ControllerKind, horizon: usize) -> SwitcherConfig {
     SwitcherConfig {
+        cascade: CascadeConfig::offline(),
         nmpc: NmpcConfig {
             horizon,
             time_limit_s: None,
