@@ -346,21 +346,7 @@ fn set_message_interval(rates: &mut RateTable, now_s: f64, c: &Cmd) -> Reply {
 mod tests {
     use super::*;
     use crate::core::commander::State;
-    use crate::core::geo::GeoPoint;
-    use crate::params::ParamTable;
-
-    fn vehicle() -> Vehicle {
-        let mut v = Vehicle::new(
-            ParamTable::new(),
-            GeoPoint {
-                lat_deg: 46.5191,
-                lon_deg: 6.5668,
-                alt_amsl_m: 400.0,
-            },
-        );
-        v.on_state(0.0, quad_model::State12::zeros());
-        v
-    }
+    use crate::io::testing::vehicle;
 
     fn long(command: MavCmd, p: [f32; 7]) -> Cmd {
         Cmd {

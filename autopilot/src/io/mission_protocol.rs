@@ -626,25 +626,13 @@ impl MissionProtocol {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::core::geo::GeoPoint;
-    use crate::params::ParamTable;
 
     const GCS: Peer = Peer {
         link: 0,
         sysid: 245,
         compid: 190,
     };
-    const HOME: GeoPoint = GeoPoint {
-        lat_deg: 46.5191,
-        lon_deg: 6.5668,
-        alt_amsl_m: 400.0,
-    };
-
-    fn vehicle() -> Vehicle {
-        let mut v = Vehicle::new(ParamTable::new(), HOME);
-        v.on_state(0.0, quad_model::State12::zeros());
-        v
-    }
+    use crate::io::testing::{vehicle, HOME};
 
     fn count(n: u16, t: MavMissionType) -> MavMessage {
         MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {

@@ -20,3 +20,25 @@ pub mod plant_link;
 pub mod shell;
 pub mod telemetry;
 pub mod wire;
+
+/// Fixtures for the microservices' unit tests.
+#[cfg(test)]
+pub(crate) mod testing {
+    use crate::core::geo::GeoPoint;
+    use crate::core::vehicle::Vehicle;
+    use crate::params::ParamTable;
+
+    /// Where the test vehicle is.
+    pub const HOME: GeoPoint = GeoPoint {
+        lat_deg: 46.5191,
+        lon_deg: 6.5668,
+        alt_amsl_m: 400.0,
+    };
+
+    /// A vehicle with default parameters at rest at [`HOME`], with its first estimate.
+    pub fn vehicle() -> Vehicle {
+        let mut v = Vehicle::new(ParamTable::new(), HOME);
+        v.on_state(0.0, quad_model::State12::zeros());
+        v
+    }
+}

@@ -105,21 +105,7 @@ fn global_fields(m: &SET_POSITION_TARGET_GLOBAL_INT_DATA) -> GlobalFields {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::core::geo::GeoPoint;
-    use crate::params::ParamTable;
-
-    fn vehicle() -> Vehicle {
-        let mut v = Vehicle::new(
-            ParamTable::new(),
-            GeoPoint {
-                lat_deg: 46.5191,
-                lon_deg: 6.5668,
-                alt_amsl_m: 400.0,
-            },
-        );
-        v.on_state(0.0, quad_model::State12::zeros());
-        v
-    }
+    use crate::io::testing::vehicle;
 
     fn local(frame: MavFrame, mask: u16) -> MavMessage {
         MavMessage::SET_POSITION_TARGET_LOCAL_NED(SET_POSITION_TARGET_LOCAL_NED_DATA {
