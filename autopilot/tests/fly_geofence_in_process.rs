@@ -72,13 +72,7 @@ fn speed(sim: &Sim) -> f64 {
 
 /// Arm and take off to MIS_TAKEOFF_ALT inside the fence.
 fn airborne(v: &mut Vehicle, sim: &mut Sim, notes: &mut Vec<Note>) {
-    run_until(v, sim, 0.5, notes, |_, _| false);
-    v.request(Request::Arm).unwrap();
-    v.request(Request::Takeoff { rel_alt_m: None }).unwrap();
-    assert!(
-        run_until(v, sim, 30.0, notes, |v, _| v.state() == State::Hold),
-        "no hold after takeoff"
-    );
+    common::take_off(v, sim, notes, None, 30.0);
 }
 
 #[test]

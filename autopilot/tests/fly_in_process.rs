@@ -165,15 +165,7 @@ fn disarm_in_air_is_refused_and_motors_stay_on() {
     let mut v = common::vehicle();
     let mut sim = Sim::new();
     let mut notes = vec![];
-    run_until(&mut v, &mut sim, 0.2, &mut notes, |_, _| false);
-    v.request(Request::Arm).unwrap();
-    v.request(Request::Takeoff {
-        rel_alt_m: Some(3.0),
-    })
-    .unwrap();
-    assert!(run_until(&mut v, &mut sim, 30.0, &mut notes, |v, _| v
-        .state()
-        == State::Hold));
+    common::take_off(&mut v, &mut sim, &mut notes, Some(3.0), 30.0);
     assert!(v.request(Request::Disarm { force: false }).is_err());
     assert!(v.armed());
     v.request(Request::SetMode(NavMode::Land)).unwrap();
@@ -242,15 +234,7 @@ fn weight_change_in_flight_rebuilds_off_the_loop_and_keeps_flying() {
     let mut v = common::vehicle();
     let mut sim = Sim::new();
     let mut notes = vec![];
-    run_until(&mut v, &mut sim, 0.2, &mut notes, |_, _| false);
-    v.request(Request::Arm).unwrap();
-    v.request(Request::Takeoff {
-        rel_alt_m: Some(2.0),
-    })
-    .unwrap();
-    assert!(run_until(&mut v, &mut sim, 40.0, &mut notes, |v, _| v
-        .state()
-        == State::Hold));
+    common::take_off(&mut v, &mut sim, &mut notes, Some(2.0), 40.0);
     v.params.set("MPC_RZ", 5.0, true).unwrap();
     run_until(&mut v, &mut sim, 1.0, &mut notes, |_, _| false);
     let cfg = v.take_rebuild_request().expect("a rebuild is requested");
@@ -441,12 +425,7 @@ fn both_controllers_follow_a_heading_change() {
         v.params.set("MPC_CONTROLLER", controller, false).unwrap();
         let mut sim = Sim::new();
         let mut notes = vec![];
-        run_until(&mut v, &mut sim, 0.5, &mut notes, |_, _| false);
-        v.request(Request::Arm).unwrap();
-        v.request(Request::Takeoff { rel_alt_m: None }).unwrap();
-        assert!(run_until(&mut v, &mut sim, 30.0, &mut notes, |v, _| v
-            .state()
-            == State::Hold));
+        common::take_off(&mut v, &mut sim, &mut notes, None, 30.0);
         // Heading north is model yaw +pi/2 (ENU, from east).
         v.request(Request::Reposition {
             lat_deg: None,

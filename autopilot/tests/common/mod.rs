@@ -2,8 +2,9 @@
 //! 1 kHz and sampled every 10 ms, and the loop that runs the core against it.
 #![allow(dead_code)] // each test crate uses its own part
 
+use autopilot::core::commander::State;
 use autopilot::core::geo::GeoPoint;
-use autopilot::core::vehicle::{Note, Vehicle};
+use autopilot::core::vehicle::{Note, Request, Vehicle};
 use autopilot::params::ParamTable;
 use nalgebra::Vector3;
 use quad_model::{ix, rk4_step, Input4, Params, State12};
@@ -108,4 +109,22 @@ pub fn run_until(
     done: impl FnMut(&Vehicle, &Sim) -> bool,
 ) -> bool {
     run_with(v, sim, max_s, notes, |_, _| {}, done)
+}
+
+/// Settle on the ground, arm, take off to `rel_alt_m` above home (None: MIS_TAKEOFF_ALT) and
+/// wait, at most `max_s` of vehicle time, for the Hold that ends the takeoff.
+pub fn take_off(
+    v: &mut Vehicle,
+    sim: &mut Sim,
+    notes: &mut Vec<Note>,
+    rel_alt_m: Option<f64>,
+    max_s: f64,
+) {
+    run_until(v, sim, 0.5, notes, |_, _| false);
+    v.request(Request::Arm).unwrap();
+    v.request(Request::Takeoff { rel_alt_m }).unwrap();
+    assert!(
+        run_until(v, sim, max_s, notes, |v, _| v.state() == State::Hold),
+        "no hold after takeoff"
+    );
 }
