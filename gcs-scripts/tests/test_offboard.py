@@ -5,6 +5,9 @@ from __future__ import annotations
 
 import asyncio
 import math
+import subprocess
+import sys
+from pathlib import Path
 
 from mpc_gcs import truth as T
 from mpc_gcs.link import Link, mav
@@ -110,3 +113,20 @@ def test_offboard_body_velocity_and_global_position(sim):
         math.dist((truth["x"][k], truth["y"][k], truth["z"][k]), (4.0, 0.0, 3.0)) for k in range(len(truth))
     )
     assert closest < 0.3, f"the global goto came within {closest:.3f} m"
+
+
+def test_the_shipped_offboard_script_flies_its_goto(sim):
+    """The README's `gcs-scripts/offboard_mavsdk.py` as a user runs it, judged on the truth log."""
+    script = Path(__file__).resolve().parents[1] / "offboard_mavsdk.py"
+    r = subprocess.run(
+        [sys.executable, str(script), "--url", sim.mavsdk_url, "--north", "2", "--east", "-1", "--alt", "2.5"],
+        capture_output=True, text=True, timeout=240,
+    )
+    assert r.returncode == 0, f"offboard_mavsdk.py failed:\n{r.stdout[-3000:]}\n{r.stderr[-3000:]}"
+    sim.stop()
+    truth = T.load(sim.truth_log)
+    closest = min(
+        math.dist((truth["x"][i], truth["y"][i], truth["z"][i]), (-1.0, 2.0, 2.5)) for i in range(len(truth))
+    )
+    assert closest < 0.3, f"the plant came within {closest:.3f} m of the script's goto point"
+    assert truth["landed"][-1] == 1.0
