@@ -81,14 +81,11 @@ impl Zone {
                 ((p.x - c.x).powi(2) + (p.y - c.y).powi(2)).sqrt() <= *radius_m
             }
             Zone::Polygon { vertices, .. } => {
-                let pts: Vec<(f64, f64)> = vertices
-                    .iter()
-                    .map(|&(la, lo)| {
-                        let v = enu(la, lo);
-                        (v.x, v.y)
-                    })
-                    .collect();
-                point_in_polygon((p.x, p.y), &pts)
+                // Projected on the fly: this runs every control period, without allocating.
+                point_in_polygon_by((p.x, p.y), vertices.len(), |i| {
+                    let v = enu(vertices[i].0, vertices[i].1);
+                    (v.x, v.y)
+                })
             }
         }
     }
@@ -97,14 +94,18 @@ impl Zone {
 /// Closed point-in-polygon on the plane: on an edge counts as inside; otherwise an even-odd
 /// ray cast (simple polygons, either winding).
 pub fn point_in_polygon(p: (f64, f64), poly: &[(f64, f64)]) -> bool {
+    point_in_polygon_by(p, poly.len(), |i| poly[i])
+}
+
+/// [`point_in_polygon`] with the `n` vertices given by `vertex(i)`.
+pub fn point_in_polygon_by(p: (f64, f64), n: usize, vertex: impl Fn(usize) -> (f64, f64)) -> bool {
     const ON_EDGE_M: f64 = 1e-6;
-    let n = poly.len();
     if n < 3 {
         return false;
     }
     let mut inside = false;
     for i in 0..n {
-        let (a, b) = (poly[i], poly[(i + 1) % n]);
+        let (a, b) = (vertex(i), vertex((i + 1) % n));
         // On the segment a-b?
         let (dx, dy) = (b.0 - a.0, b.1 - a.1);
         let len2 = dx * dx + dy * dy;
