@@ -6,12 +6,11 @@
 //!
 //! Run: `cargo bench -p autopilot --bench cascade`
 
-use autopilot::control::flight::{fly, Plant};
+use autopilot::control::flight::{fly, letters_climbing, Plant};
 use autopilot::control::subsystem::{StepPath, SubsystemMpc, SubsystemSetup};
 use autopilot::control::trajectory::PolylineTrajectory;
 use autopilot::control::{Cascade, CascadeConfig, RefPoint};
 use criterion::{criterion_group, criterion_main, Criterion};
-use nalgebra::Vector3;
 use quad_model::{Axis, State12};
 use std::hint::black_box;
 use std::time::Instant;
@@ -26,13 +25,7 @@ fn record() -> Recording {
     let config = CascadeConfig::offline();
     let (ts, n) = (config.ts_s, config.horizon);
     let path = PolylineTrajectory::letters(40.0);
-    let reference = move |t: f64| {
-        let (x, y) = path.position(t);
-        RefPoint {
-            pos_enu_m: Vector3::new(x, y, (t / 40.0).min(1.0)),
-            yaw_rad: 0.0,
-        }
-    };
+    let reference = move |t: f64| letters_climbing(&path, t);
     let mut cascade = Cascade::new(&config).unwrap();
     let log = fly(
         &mut cascade,

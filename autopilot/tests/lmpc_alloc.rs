@@ -6,6 +6,7 @@
 //! allocation per solver call. So: zero allocations on steps where every axis took the
 //! shortcut, and at most one per QP actually solved otherwise.
 
+use autopilot::control::flight::letters_climbing;
 use autopilot::control::trajectory::PolylineTrajectory;
 use autopilot::control::{Cascade, CascadeConfig, RefPoint, StepPath};
 use nalgebra::Vector3;
@@ -37,11 +38,7 @@ fn cascade_step_does_not_allocate_on_the_shortcut_or_the_qp_path() {
     for k in 0..400 {
         let t = k as f64 * ts;
         for (j, r) in refs.iter_mut().enumerate() {
-            let (px, py) = path.position(t + j as f64 * ts);
-            *r = RefPoint {
-                pos_enu_m: Vector3::new(px, py, ((t + j as f64 * ts) / 40.0).min(1.0)),
-                yaw_rad: 0.0,
-            };
+            *r = letters_climbing(&path, t + j as f64 * ts);
         }
         let (out, count) = alloc_counter::count(|| cascade.step(t, &x, &refs));
         let diag = cascade.diagnostics();

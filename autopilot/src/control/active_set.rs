@@ -382,11 +382,10 @@ impl ActiveSetSolver {
 
 #[cfg(test)]
 mod tests {
-    use crate::control::flight::{fly, Plant};
+    use crate::control::flight::{fly, letters_climbing, Plant};
     use crate::control::subsystem::{StepPath, SubsystemMpc, SubsystemSetup};
     use crate::control::trajectory::PolylineTrajectory;
-    use crate::control::{Cascade, CascadeConfig, RefPoint};
-    use nalgebra::Vector3;
+    use crate::control::{Cascade, CascadeConfig};
     use quad_model::{Axis, State12};
 
     fn mpc(c: &CascadeConfig, axis: Axis, shortcuts: bool) -> SubsystemMpc {
@@ -413,13 +412,7 @@ mod tests {
         let config = CascadeConfig::offline();
         let (ts, n) = (config.ts_s, config.horizon);
         let path = PolylineTrajectory::letters(40.0);
-        let reference = move |t: f64| {
-            let (x, y) = path.position(t);
-            RefPoint {
-                pos_enu_m: Vector3::new(x, y, (t / 40.0).min(1.0)),
-                yaw_rad: 0.0,
-            }
-        };
+        let reference = move |t: f64| letters_climbing(&path, t);
         let mut cascade = Cascade::new(&config).unwrap();
         let log = fly(
             &mut cascade,

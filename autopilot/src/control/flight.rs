@@ -2,11 +2,21 @@
 //! held over each control period), and the letters metrics. Used by the tests, the figures and
 //! the benches; no MAVLink, no clocks.
 
-use super::trajectory::distance_to_polyline;
+use super::trajectory::{distance_to_polyline, PolylineTrajectory};
 use super::{Cascade, RefPoint};
 use nalgebra::Vector3;
 use quad_model::state::StateExt;
 use quad_model::{rk4_step, Input4, Params, State12};
+
+/// The letters reference the cascade's flights use: `path` in the plane (its corner-speed
+/// profile), climbing 1 m over the first 40 s.
+pub fn letters_climbing(path: &PolylineTrajectory, t_s: f64) -> RefPoint {
+    let (x, y) = path.position(t_s);
+    RefPoint {
+        pos_enu_m: Vector3::new(x, y, (t_s / 40.0).min(1.0)),
+        yaw_rad: 0.0,
+    }
+}
 
 /// The simulated vehicle: its true parameters and a rotor bias added to every command.
 #[derive(Clone, Debug)]
