@@ -61,6 +61,25 @@ pub enum QpError {
     Update(String),
 }
 
+/// clarabel 0.11 checks `time_limit` against the sum of all of its timers, and only the "solve"
+/// timer is reset per solve: "setup" (the build) always counts, and "post-process" adds up over
+/// every solve the solver object has ever done (Clarabel.rs issue #233). A solver re-solved every
+/// control period thus sees its limit shrink solve by solve until every solve ends `MaxTime` on its
+/// first iteration (about 64 square missions at `MPC_SOLVE_FRAC` 0.5 on a loaded machine): call
+/// this before each solve so the limit counts that solve alone. In place, no allocation.
+pub fn restart_clock(solver: &mut DefaultSolver<f64>) {
+    if let Some(t) = solver.timers.as_mut() {
+        for key in CLARABEL_TOP_TIMERS {
+            t.reset_timer(key);
+        }
+    }
+}
+
+/// clarabel's top-level timers ("solve" is also reset by clarabel itself; resetting it here
+/// leaves the clock at zero, which the tests check, so a new top-level timer in a later clarabel
+/// cannot slip in unnoticed).
+const CLARABEL_TOP_TIMERS: [&str; 3] = ["setup", "solve", "post-process"];
+
 /// Settings for a solver that is updated in place every control period.
 pub fn loop_settings(time_limit_s: f64) -> DefaultSettings<f64> {
     DefaultSettingsBuilder::default()
@@ -163,6 +182,7 @@ impl Qp {
         self.solver
             .update_b(&self.b)
             .map_err(|e| QpError::Update(e.to_string()))?;
+        restart_clock(&mut self.solver);
         self.solver.solve();
         self.last_iterations = self.solver.solution.iterations;
         Ok(QpOutcome::from_status(self.solver.solution.status))
@@ -255,6 +275,42 @@ mod tests {
             assert!((qp.x()[i] - fresh.x()[i]).abs() < 1e-7);
         }
         assert!((qp.x()[0] - 2.5).abs() < 1e-6);
+    }
+
+    /// The root cause of the vehicle that degraded after about 64 missions: clarabel's clock keeps
+    /// the work of earlier solves, so a long-lived solver's time limit runs out before it starts.
+    /// Here the clock is given 0.6 s of earlier work (what some 10^5 solves leave behind) and the
+    /// next solve, a few microseconds of work, must still get its whole 0.5 s.
+    #[test]
+    fn the_time_limit_counts_this_solve_only() {
+        let (p, a) = small_qp();
+        let (q, b) = ([-2.0, -4.0], [1.0, -0.2]);
+        let mut qp = Qp::new(2, &p, &q, &a, &b, 1, loop_settings(0.5)).unwrap();
+        assert_eq!(qp.solve(&q, &b).unwrap(), QpOutcome::Optimal);
+        let t = qp
+            .solver
+            .timers
+            .as_mut()
+            .expect("clarabel keeps its timers");
+        t.start_as_current("post-process");
+        std::thread::sleep(std::time::Duration::from_millis(600));
+        t.stop_current();
+        assert_eq!(qp.solve(&q, &b).unwrap(), QpOutcome::Optimal);
+    }
+
+    /// Whatever clarabel times, nothing of it is left when a solve starts (a new top-level timer
+    /// in a later clarabel would show up here).
+    #[test]
+    fn the_clock_reads_zero_before_every_solve() {
+        let (p, a) = small_qp();
+        let (q, b) = ([-2.0, -4.0], [1.0, -0.2]);
+        let mut qp = Qp::new(2, &p, &q, &a, &b, 1, loop_settings(0.5)).unwrap();
+        for _ in 0..200 {
+            qp.solve(&q, &b).unwrap();
+        }
+        restart_clock(&mut qp.solver);
+        let left = qp.solver.timers.as_ref().map(|t| t.total_time());
+        assert_eq!(left, Some(std::time::Duration::ZERO));
     }
 
     #[test]

@@ -566,6 +566,7 @@ impl Nmpc {
         if self.solver.update_b(&self.b).is_err() {
             return self.failed(fallback_u, NmpcStatus::NotPrepared, 0);
         }
+        crate::control::qp::restart_clock(&mut self.solver);
         self.solver.solve();
         let sol = &self.solver.solution;
         let status = match sol.status {
