@@ -47,6 +47,11 @@ impl Controller {
         self.cfg.cascade.horizon.max(self.cfg.nmpc.horizon)
     }
 
+    /// A new flight from state `x` (arming): no estimate of the last flight carries over.
+    pub fn rearm(&mut self, x: &State12) {
+        self.sw.rearm(x);
+    }
+
     /// One step with the kind `MPC_CONTROLLER` asks for; returns the output and the active
     /// controller (0 linear, 1 nonlinear).
     pub fn step(

@@ -604,6 +604,9 @@ impl Vehicle {
                 yaw_rad: x[ix::YAW],
             });
             self.planner = Some(Planner::at_rest(inp.pos_enu_m, x[ix::YAW]));
+            if let Some(c) = self.cascade.as_mut() {
+                c.rearm(&x);
+            }
             self.last_control_s = None;
             self.touchdown_s = None;
             self.speed_override = None;

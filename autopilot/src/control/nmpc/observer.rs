@@ -34,6 +34,13 @@ impl DisturbanceObserver {
         }
     }
 
+    /// Forget the estimate and the last state (a new flight).
+    pub fn reset(&mut self) {
+        self.force_enu_n = Vector3::zeros();
+        self.last = None;
+        self.updates = 0;
+    }
+
     /// Update the estimate with the new state estimate (compared with the prediction from the
     /// pair given to the last [`DisturbanceObserver::record`]) and return it.
     pub fn observe(&mut self, x: &State12) -> Disturbance {

@@ -180,6 +180,20 @@ impl Switcher {
         })
     }
 
+    /// A new flight from state `x` (arming): forget every estimate of the last one. The
+    /// observers saw the ground hold the vehicle while it was landed (the z estimate winds up to
+    /// the edge of the input box, -2.3 kg), and the NMPC's observer holds the last state before the
+    /// disarm as its prediction base; carried into the next takeoff they make every flight after
+    /// the first start differently. The selected kind and the counts stay.
+    pub fn rearm(&mut self, x: &State12) {
+        self.cascade.reset(x);
+        self.observer.reset();
+        self.last_u = None;
+        self.last_source = None;
+        self.transfer = None;
+        self.plan_in_takeover = false;
+    }
+
     /// Select the controller; takes effect at the next step, bumpless.
     pub fn set_kind(&mut self, kind: ControllerKind) {
         self.kind = kind;
