@@ -46,6 +46,8 @@ pub struct FlightRecord {
     pub softened: Option<f64>,
     /// Last fallback count (`MPC_FALLBK`).
     pub fallbacks: Option<f64>,
+    /// Vehicle time at the start of the mission, s (the flight is `start_s .. start_s + sim_s`).
+    pub start_s: f64,
     /// Vehicle time flown, s.
     pub sim_s: f64,
     /// Wall time of the flight (arming to disarm), s.
@@ -115,7 +117,7 @@ pub async fn fly(program: &PathBuf, opts: &FlightOptions) -> Result<FlightRecord
     let client = sitl
         .mavsdk_client()
         .expect("a fresh Sitl has its MAVSDK socket");
-    let result = fly_with(&client, opts).await;
+    let result = fly_on(&client, opts).await;
     drop(client);
     let truth_log = sitl.stop().await;
     result.map(|mut r| {
@@ -124,7 +126,11 @@ pub async fn fly(program: &PathBuf, opts: &FlightOptions) -> Result<FlightRecord
     })
 }
 
-async fn fly_with(client: &Client, opts: &FlightOptions) -> Result<FlightRecord, FlightError> {
+/// Fly one mission on a running pair (`client` on its MAVSDK link): upload, wait until armable,
+/// arm, start, follow it until the vehicle has landed and disarmed. `opts.plant_args`,
+/// `autopilot_args` and `truth_log` belong to the processes and are not used here. Several flights
+/// in a row on one pair go through here too (the soak test).
+pub async fn fly_on(client: &Client, opts: &FlightOptions) -> Result<FlightRecord, FlightError> {
     let mut rx = client.subscribe();
     client.wait_heartbeat(Duration::from_secs(30)).await?;
     let h = client.home().await?;
@@ -165,6 +171,7 @@ async fn fly_with(client: &Client, opts: &FlightOptions) -> Result<FlightRecord,
         mass_est_kg: Vec::new(),
         softened: None,
         fallbacks: None,
+        start_s: t0,
         sim_s: 0.0,
         wall_s: 0.0,
         truth_log: opts.truth_log.clone(),
