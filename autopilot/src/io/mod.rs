@@ -6,7 +6,9 @@
 //!
 //! - [`wire`]: datagrams <-> frames (v1 and v2 in, v2 out).
 //! - [`plant_link`]: ODOMETRY / HIL_STATE_QUATERNION in, HIL_ACTUATOR_CONTROLS out.
-//! - [`gcs_link`]: one bound socket per ground-station peer.
+//! - [`gcs_link`]: one bound socket per ground-station peer (who may take it).
+//! - [`signing`]: MAVLink 2 message signing on the ground-station links (pure);
+//!   [`signing_key_file`] keeps the key.
 //! - [`command`], [`mission_protocol`], [`param_protocol`], [`offboard`]: the microservices (pure).
 //! - [`telemetry`]: one file per stream and the per-link rate table.
 //! - [`shell`]: the one task that owns the sockets and the vehicle.
@@ -18,6 +20,8 @@ pub mod offboard;
 pub mod param_protocol;
 pub mod plant_link;
 pub mod shell;
+pub mod signing;
+pub mod signing_key_file;
 pub mod telemetry;
 pub mod wire;
 

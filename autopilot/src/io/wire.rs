@@ -1,10 +1,14 @@
 //! MAVLink framing at the socket boundary: datagrams to messages (v1 and v2 accepted, CRC
 //! checked), messages to v2 frames. Frames that decode as MAVLink but carry a value our
 //! dialect has no enum for (a command id we don't know) are kept as [`Unparsed`] so the
-//! command handler can still refuse them with a COMMAND_ACK.
+//! command handler can still refuse them with a COMMAND_ACK. MAVLink 2 signatures are checked
+//! here against the key (the decision is [`super::signing`]'s) and our frames signed once a
+//! [`Signer`] is set.
 
+use super::signing::{FrameSignature, Key};
+use mavlink::consts::v2::{IFLAG_SIGNED, SIGNATURE_VALUE_SIZE};
 use mavlink::dialects::common::{MavMessage, COMMAND_ACK_DATA};
-use mavlink::{MavHeader, MavlinkReader, Message};
+use mavlink::{MAVLinkMessageRaw, MAVLinkV2MessageRaw, MavHeader, MavlinkReader, Message};
 
 /// Our identity on every link.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -41,12 +45,22 @@ pub struct Inbound {
     pub sysid: u8,
     /// Sender component.
     pub compid: u8,
+    /// Message id.
+    pub msg_id: u32,
+    /// The MAVLink 2 signature, if the frame carried one (checked against the key given to
+    /// [`parse_datagram_keyed`]).
+    pub signature: Option<FrameSignature>,
     /// The message, or what we could read of it.
     pub msg: Result<MavMessage, Unparsed>,
 }
 
 /// Every CRC-valid frame in a datagram, in order. Never panics on any input.
 pub fn parse_datagram(buf: &[u8]) -> Vec<Inbound> {
+    parse_datagram_keyed(buf, None)
+}
+
+/// [`parse_datagram`], checking each signature against `key` (without one, `matches` is false).
+pub fn parse_datagram_keyed(buf: &[u8], key: Option<&Key>) -> Vec<Inbound> {
     let mut out = vec![];
     let mut reader = MavlinkReader::new(buf);
     // A datagram holds at most a few frames; the bound protects against pathological input.
@@ -61,9 +75,82 @@ pub fn parse_datagram(buf: &[u8]) -> Vec<Inbound> {
         let id = raw.message_id();
         let payload = raw.payload();
         let msg = MavMessage::parse(raw.version(), id, payload).map_err(|_| unparsed(id, payload));
-        out.push(Inbound { sysid, compid, msg });
+        let signature = match &raw {
+            MAVLinkMessageRaw::V2(r) if r.incompatibility_flags() & IFLAG_SIGNED != 0 => {
+                Some(FrameSignature {
+                    link_id: r.signature_link_id(),
+                    timestamp: r.signature_timestamp(),
+                    matches: key.is_some_and(|k| {
+                        constant_time_eq(&frame_signature(r, k), r.signature_value())
+                    }),
+                })
+            }
+            _ => None,
+        };
+        out.push(Inbound {
+            sysid,
+            compid,
+            msg_id: id,
+            signature,
+            msg,
+        });
     }
     out
+}
+
+/// The 48-bit signature of a signed frame (its link id and timestamp filled in) under `key`:
+/// SHA-256 of key, header, payload, CRC, link id and timestamp (the spec's `sha256_48`). One
+/// function for the check of inbound frames and the signing of ours.
+fn frame_signature(frame: &MAVLinkV2MessageRaw, key: &Key) -> [u8; SIGNATURE_VALUE_SIZE] {
+    let mut sig = [0u8; SIGNATURE_VALUE_SIZE];
+    frame.calculate_signature(key.bytes(), &mut sig);
+    sig
+}
+
+fn constant_time_eq(a: &[u8], b: &[u8]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).fold(0u8, |acc, (x, y)| acc | (x ^ y)) == 0
+}
+
+/// Signs a link's outgoing frames: the key, our link id and the timestamp of the last frame.
+#[derive(Clone, Debug)]
+pub struct Signer {
+    key: Key,
+    link_id: u8,
+    last_ticks: u64,
+}
+
+impl Signer {
+    /// For `key` on link `link_id`, starting after `now_ticks`.
+    pub fn new(key: Key, link_id: u8, now_ticks: u64) -> Self {
+        Self {
+            key,
+            link_id,
+            last_ticks: now_ticks,
+        }
+    }
+
+    /// Turn an unsigned MAVLink 2 frame (8-bit system id) into a signed one: set the flag,
+    /// redo the CRC, append link id, timestamp and signature. Each frame gets a timestamp one
+    /// tick after the previous one at least, as the spec requires.
+    fn sign(&mut self, frame: &mut Vec<u8>, now_ticks: u64) {
+        let len = frame.get(1).copied().unwrap_or(0) as usize;
+        if frame.len() != 10 + len + 2 || frame[0] != mavlink::MAV_STX_V2 {
+            return; // not a frame we made; leave it unsigned
+        }
+        let msg_id = u32::from_le_bytes([frame[7], frame[8], frame[9], 0]);
+        frame[2] |= IFLAG_SIGNED;
+        let crc = mavlink::calculate_crc(&frame[1..10 + len], MavMessage::extra_crc(msg_id));
+        frame[10 + len..].copy_from_slice(&crc.to_le_bytes());
+        self.last_ticks = (self.last_ticks + 1).max(now_ticks);
+        frame.push(self.link_id);
+        frame.extend_from_slice(&self.last_ticks.to_le_bytes()[..6]);
+        frame.extend_from_slice(&[0; SIGNATURE_VALUE_SIZE]);
+        let mut raw = [0u8; mavlink::consts::MAX_FRAME_SIZE];
+        raw[..frame.len()].copy_from_slice(frame);
+        let sig = frame_signature(&MAVLinkV2MessageRaw::from_bytes_unparsed(raw), &self.key);
+        let n = frame.len();
+        frame[n - SIGNATURE_VALUE_SIZE..].copy_from_slice(&sig);
+    }
 }
 
 fn unparsed(msg_id: u32, payload: &[u8]) -> Unparsed {
@@ -85,12 +172,41 @@ fn unparsed(msg_id: u32, payload: &[u8]) -> Unparsed {
 pub struct Encoder {
     id: Identity,
     seq: u8,
+    signer: Option<Signer>,
+    now_ticks: u64,
 }
 
 impl Encoder {
     /// For an identity.
     pub fn new(id: Identity) -> Self {
-        Self { id, seq: 0 }
+        Self {
+            id,
+            seq: 0,
+            signer: None,
+            now_ticks: 0,
+        }
+    }
+
+    /// Sign every frame from now on (`Some`) or none (`None`).
+    pub fn set_signer(&mut self, signer: Option<Signer>) {
+        self.signer = signer;
+    }
+
+    /// Whether frames are signed.
+    pub fn signing(&self) -> bool {
+        self.signer.is_some()
+    }
+
+    /// The signing clock, ticks (the shell's; it only moves forward).
+    pub fn set_clock(&mut self, now_ticks: u64) {
+        self.now_ticks = self.now_ticks.max(now_ticks);
+    }
+
+    fn finish(&mut self, mut frame: Vec<u8>) -> Vec<u8> {
+        if let Some(s) = &mut self.signer {
+            s.sign(&mut frame, self.now_ticks);
+        }
+        frame
     }
 
     fn header(&mut self) -> MavHeader {
@@ -103,8 +219,13 @@ impl Encoder {
         h
     }
 
-    /// A MAVLink 2 frame.
+    /// A MAVLink 2 frame (signed when a signer is set).
     pub fn encode(&mut self, msg: &MavMessage) -> Vec<u8> {
+        let f = self.encode_unsigned(msg);
+        self.finish(f)
+    }
+
+    fn encode_unsigned(&mut self, msg: &MavMessage) -> Vec<u8> {
         let mut buf = Vec::with_capacity(64);
         let h = self.header();
         // Writing into a Vec cannot fail.
@@ -126,10 +247,10 @@ impl Encoder {
             target_component: target.1,
             ..Default::default()
         });
-        let mut f = self.encode(&ack);
+        let f = self.encode_unsigned(&ack);
         let len = f[1] as usize;
         if f.len() < 10 + len + 2 {
-            return f;
+            return self.finish(f);
         }
         // Payload: command u16, result u8, progress, result_param2, targets. Re-serialize the
         // first three bytes; the length may grow if the placeholder truncated them.
@@ -145,8 +266,7 @@ impl Encoder {
         frame.extend_from_slice(&payload);
         let crc = mavlink::calculate_crc(&frame[1..], MavMessage::extra_crc(77));
         frame.extend_from_slice(&crc.to_le_bytes());
-        f = frame;
-        f
+        self.finish(frame)
     }
 }
 
@@ -212,5 +332,53 @@ mod tests {
             }
             other => panic!("{other:?}"),
         }
+    }
+
+    fn signed_encoder(key: [u8; 32], link_id: u8) -> Encoder {
+        let mut e = Encoder::new(Identity {
+            sysid: 1,
+            compid: 1,
+        });
+        e.set_signer(Some(Signer::new(Key::new(key).unwrap(), link_id, 1000)));
+        e.set_clock(5000);
+        e
+    }
+
+    #[test]
+    fn signed_frames_verify_under_their_key_only() {
+        let key = [42u8; 32];
+        let mut e = signed_encoder(key, 3);
+        let hb = MavMessage::HEARTBEAT(HEARTBEAT_DATA::default());
+        let f1 = e.encode(&hb);
+        let f2 = e.encode_raw_command_ack(31999, 3, (255, 190));
+        for (f, id) in [(&f1, 0), (&f2, 77)] {
+            let got = parse_datagram_keyed(f, Key::new(key).as_ref());
+            assert_eq!(got.len(), 1);
+            assert_eq!(got[0].msg_id, id);
+            let s = got[0].signature.unwrap();
+            assert!(s.matches, "our own signature verifies");
+            assert_eq!(s.link_id, 3);
+            let other = parse_datagram_keyed(f, Key::new([1; 32]).as_ref());
+            assert!(!other[0].signature.unwrap().matches);
+            assert!(
+                !parse_datagram(f)[0].signature.unwrap().matches,
+                "no key: no match"
+            );
+        }
+        // Timestamps: the clock, then one tick more per frame.
+        let ts = |f: &[u8]| parse_datagram(f)[0].signature.unwrap().timestamp;
+        assert_eq!(ts(&f1), 5000);
+        assert_eq!(ts(&f2), 5001);
+        // A flipped signature byte no longer verifies (the CRC does not cover it).
+        let mut bad = f1.clone();
+        *bad.last_mut().unwrap() ^= 1;
+        let got = parse_datagram_keyed(&bad, Key::new(key).as_ref());
+        assert!(!got[0].signature.unwrap().matches);
+        // Unsigned frames carry no signature.
+        let mut plain = Encoder::new(Identity {
+            sysid: 1,
+            compid: 1,
+        });
+        assert!(parse_datagram(&plain.encode(&hb))[0].signature.is_none());
     }
 }
