@@ -1,11 +1,34 @@
 //! One UDP endpoint to a ground station: a bound socket, the peer we send to (sending first, as
 //! PX4 does), its own sequence counter and rate table.
+//!
+//! Who the peer is: PX4 locks a UDP link to the first address it hears and never moves it. We
+//! do the same while that peer talks, and let a HEARTBEAT from another address take the link only
+//! after the peer has been silent for [`TAKEOVER_SILENCE_S`] (a ground station restarted on a
+//! new port), so nobody takes the link away from a ground station that is talking. The shell
+//! passes only trusted heartbeats here (signed ones, once signing is on).
 
 use crate::io::telemetry::RateTable;
 use crate::io::wire::{Encoder, Identity};
 use mavlink::dialects::common::MavMessage;
 use std::net::SocketAddr;
 use tokio::net::UdpSocket;
+
+/// A link's peer silent (no accepted frame) this long, wall s, may be replaced: three missed
+/// 1 Hz heartbeats, MAVSDK's and PX4's own link-loss figure.
+pub const TAKEOVER_SILENCE_S: f64 = 3.0;
+
+/// What a HEARTBEAT from `from` did to the link.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Takeover {
+    /// From the peer itself.
+    Peer,
+    /// The peer was silent: the link moved to the sender.
+    Moved,
+    /// The peer is talking: the link stays (first refusal for this sender, worth a warning).
+    RefusedNew,
+    /// The peer is talking: the link stays (already warned about this sender).
+    Refused,
+}
 
 /// A ground-station link.
 pub struct GcsLink {
@@ -19,8 +42,12 @@ pub struct GcsLink {
     pub enc: Encoder,
     /// Stream rates on this link.
     pub rates: RateTable,
-    /// Wall time a HEARTBEAT was last heard on this link, s.
+    /// Wall time a (trusted) HEARTBEAT was last heard from the peer, s.
     pub last_heartbeat_s: Option<f64>,
+    /// Wall time any accepted frame was last heard from the peer, s.
+    pub last_heard_s: Option<f64>,
+    /// The last sender refused the link (warn once per sender).
+    refused_from: Option<SocketAddr>,
     /// HOME_POSITION was requested before home was known: send it once it is.
     pub pending_home: bool,
 }
@@ -41,6 +68,8 @@ impl GcsLink {
             enc: Encoder::new(id),
             rates: RateTable::new(),
             last_heartbeat_s: None,
+            last_heard_s: None,
+            refused_from: None,
             pending_home: false,
         })
     }
@@ -56,13 +85,89 @@ impl GcsLink {
         let _ = self.sock.try_send_to(frame, self.remote);
     }
 
-    /// A valid HEARTBEAT from a new address moves the link there (a client restarted on a new
-    /// port); garbage never does.
-    pub fn heard_heartbeat(&mut self, from: SocketAddr, now_s: f64) {
-        self.last_heartbeat_s = Some(now_s);
-        if from != self.remote {
+    /// An accepted frame from `from`.
+    pub fn heard(&mut self, from: SocketAddr, now_s: f64) {
+        if from == self.remote {
+            self.last_heard_s = Some(now_s);
+        }
+    }
+
+    /// A trusted HEARTBEAT from `from`: the peer's keeps the link alive; another address's moves
+    /// the link only if the peer has been silent for [`TAKEOVER_SILENCE_S`].
+    pub fn heard_heartbeat(&mut self, from: SocketAddr, now_s: f64) -> Takeover {
+        if from == self.remote {
+            self.last_heartbeat_s = Some(now_s);
+            self.last_heard_s = Some(now_s);
+            return Takeover::Peer;
+        }
+        let silent = self
+            .last_heard_s
+            .is_none_or(|t| now_s - t >= TAKEOVER_SILENCE_S);
+        if silent {
             tracing::info!(link = self.name, %from, "ground station moved");
             self.remote = from;
+            self.last_heartbeat_s = Some(now_s);
+            self.last_heard_s = Some(now_s);
+            self.refused_from = None;
+            Takeover::Moved
+        } else if self.refused_from != Some(from) {
+            self.refused_from = Some(from);
+            Takeover::RefusedNew
+        } else {
+            Takeover::Refused
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::io::wire::Identity;
+
+    async fn link() -> GcsLink {
+        let id = Identity {
+            sysid: 1,
+            compid: 1,
+        };
+        let local = "127.0.0.1:0".parse().unwrap();
+        GcsLink::bind("gcs", local, "127.0.0.1:14550".parse().unwrap(), id)
+            .await
+            .unwrap()
+    }
+
+    #[tokio::test]
+    async fn a_talking_peer_keeps_the_link_and_a_silent_one_loses_it() {
+        let mut l = link().await;
+        let peer: SocketAddr = "127.0.0.1:14550".parse().unwrap();
+        let other: SocketAddr = "127.0.0.1:40000".parse().unwrap();
+        assert_eq!(l.heard_heartbeat(peer, 1.0), Takeover::Peer);
+        // The peer talks (any frame) every second: the other address never gets the link.
+        for k in 0..10 {
+            let t = 1.5 + k as f64;
+            l.heard(peer, t);
+            let want = if k == 0 {
+                Takeover::RefusedNew
+            } else {
+                Takeover::Refused
+            };
+            assert_eq!(l.heard_heartbeat(other, t + 0.1), want);
+            assert_eq!(l.remote, peer);
+        }
+        // Frames from the other address do not count as the peer talking.
+        l.heard(other, 12.0);
+        assert_eq!(
+            l.heard_heartbeat(other, 10.5 + TAKEOVER_SILENCE_S),
+            Takeover::Moved
+        );
+        assert_eq!(l.remote, other);
+        assert_eq!(l.last_heartbeat_s, Some(10.5 + TAKEOVER_SILENCE_S));
+    }
+
+    #[tokio::test]
+    async fn before_anyone_spoke_the_first_heartbeat_takes_the_link() {
+        let mut l = link().await;
+        let other: SocketAddr = "127.0.0.1:40001".parse().unwrap();
+        assert_eq!(l.heard_heartbeat(other, 0.0), Takeover::Moved);
+        assert_eq!(l.remote, other);
     }
 }
