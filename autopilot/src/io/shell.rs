@@ -4,13 +4,15 @@
 //! stream rates run on the faster of the two (see `TelemetryClock`).
 
 use super::command::{self, Cmd, Follow};
-use super::gcs_link::GcsLink;
+use super::gcs_link::{GcsLink, Takeover};
 use super::mission_protocol::{self, MissionProtocol, Peer};
 use super::offboard::{self, Offboard};
 use super::param_protocol;
 use super::plant_link;
+use super::signing::{self, Signing, Verdict};
+use super::signing_key_file;
 use super::telemetry::{self, controller, heartbeat, Battery, Snapshot, STREAMS};
-use super::wire::{self, char_array, Encoder, Identity, Inbound, Unparsed};
+use super::wire::{self, char_array, Encoder, Identity, Inbound, Signer, Unparsed};
 use crate::core::geo::GeoPoint;
 use crate::core::vehicle::{Note, Vehicle};
 use crate::params::ParamTable;
@@ -59,6 +61,9 @@ pub enum RunError {
     /// A parameter override was refused.
     #[error("--param {0}")]
     Param(String),
+    /// The signing key file exists but cannot be used (refusing to run open).
+    #[error(transparent)]
+    KeyFile(#[from] signing_key_file::KeyFileError),
 }
 
 struct Shell {
@@ -71,6 +76,8 @@ struct Shell {
     mission: MissionProtocol,
     offboard: Offboard,
     params_file: Option<PathBuf>,
+    signing: Signing,
+    signing_file: Option<PathBuf>,
     t0: Instant,
     last_plant_s: Option<f64>,
     last_answered_usec: Option<u64>,
@@ -135,6 +142,13 @@ pub async fn run(cfg: Config, shutdown: impl Future<Output = ()>) -> Result<(), 
             .set(n, *val, false)
             .map_err(|e| RunError::Param(e.to_string()))?;
     }
+    // The signing key beside the parameter file; a file that cannot be read stops us rather than
+    // run with signing silently off.
+    let signing_file = cfg.params_file.as_deref().map(signing_key_file::beside);
+    let (key, key_ticks) = match &signing_file {
+        Some(f) => signing_key_file::load(f)?,
+        None => (None, 0),
+    };
     // Build the controllers before binding: "listening" means ready to fly.
     let cap = params.get("BAT_CAPACITY");
     let vehicle = Vehicle::new(params, cfg.origin);
@@ -166,6 +180,9 @@ pub async fn run(cfg: Config, shutdown: impl Future<Output = ()>) -> Result<(), 
         local(&links[1].sock),
         links[1].remote
     );
+    if key.is_some() {
+        println!("autopilot signing on: unsigned ground-station messages are refused");
+    }
     use std::io::Write;
     let _ = std::io::stdout().flush();
     let mut sh = Shell {
@@ -178,6 +195,8 @@ pub async fn run(cfg: Config, shutdown: impl Future<Output = ()>) -> Result<(), 
         mission: MissionProtocol::default(),
         offboard: Offboard::default(),
         params_file: cfg.params_file,
+        signing: Signing::new(key, key_ticks),
+        signing_file,
         t0: Instant::now(),
         last_plant_s: None,
         last_answered_usec: None,
@@ -191,6 +210,8 @@ pub async fn run(cfg: Config, shutdown: impl Future<Output = ()>) -> Result<(), 
         gcs_lost_reported: false,
         last_hb_state: None,
     };
+    sh.sync_signing_clock();
+    sh.update_signers();
     let mut tick = tokio::time::interval(Duration::from_millis(10));
     tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
     let mut pbuf = vec![0u8; 2048];
@@ -267,6 +288,73 @@ impl Shell {
         }
     }
 
+    // ---- signing -----------------------------------------------------------------------------
+
+    /// The signing clock from the wall clock (the shell owns the clocks).
+    fn sync_signing_clock(&mut self) {
+        if let Ok(d) = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH) {
+            self.signing
+                .set_clock(signing::ticks_from_unix_us(d.as_micros() as u64));
+        }
+        let t = self.signing.now_ticks();
+        for l in &mut self.links {
+            l.enc.set_clock(t);
+        }
+    }
+
+    /// Every link signs with the key (link id = link index), or none does.
+    fn update_signers(&mut self) {
+        let t = self.signing.now_ticks();
+        for (i, l) in self.links.iter_mut().enumerate() {
+            let s = self
+                .signing
+                .key()
+                .map(|k| Signer::new(k.clone(), i as u8, t));
+            l.enc.set_signer(s);
+        }
+    }
+
+    /// SETUP_SIGNING (no ACK exists in MAVLink: a STATUSTEXT says what happened; never the key).
+    fn on_setup_signing(&mut self, m: &SETUP_SIGNING_DATA, signed: bool) {
+        // A key is set for one named vehicle, never by broadcast (target system 0).
+        if m.target_system != self.id.sysid {
+            return self.text(
+                4,
+                "SETUP_SIGNING refused: target_system must be this vehicle",
+            );
+        }
+        let setup =
+            match self
+                .signing
+                .plan_setup(m.secret_key, m.initial_timestamp, signed, self.v.armed())
+            {
+                Ok(s) => s,
+                Err(e) => return self.text(4, &e.to_string()),
+            };
+        if let Some(f) = &self.signing_file {
+            let ticks = self.signing.now_ticks().max(setup.initial_timestamp);
+            if let Err(e) = signing_key_file::store(f, setup.key.as_ref(), ticks) {
+                return self.text(3, &format!("SETUP_SIGNING not applied: {e}"));
+            }
+        }
+        let on = setup.key.is_some();
+        self.signing.apply(setup);
+        self.update_signers();
+        let persisted = if self.signing_file.is_some() {
+            ""
+        } else {
+            " (not persisted: no parameter file)"
+        };
+        if on {
+            self.text(
+                5,
+                &format!("signing on: unsigned messages are refused{persisted}"),
+            );
+        } else {
+            self.text(5, "signing off: every message is accepted");
+        }
+    }
+
     fn text(&mut self, severity: u8, text: &str) {
         tracing::info!(severity, "{text}");
         let sev =
@@ -328,6 +416,7 @@ impl Shell {
 
     fn on_plant(&mut self, buf: &[u8], from: SocketAddr) {
         let now = now_s(self.t0);
+        self.sync_signing_clock();
         if from != self.plant_addr {
             // Only the configured plant may drive the vehicle's clock and state.
             return;
@@ -405,10 +494,30 @@ impl Shell {
     fn on_gcs(&mut self, link: usize, buf: &[u8], from: SocketAddr) {
         let now = now_s(self.t0);
         self.v.set_wall_clock(now);
-        for inb in wire::parse_datagram(buf) {
-            self.on_inbound(link, inb, from, now);
+        self.sync_signing_clock();
+        for inb in wire::parse_datagram_keyed(buf, self.signing.key()) {
+            // Once signing is on, only what passes here reaches the vehicle (dropped: counted and
+            // reported at most every few seconds per kind).
+            let verdict = self
+                .signing
+                .check(inb.sysid, inb.compid, inb.msg_id, inb.signature);
+            let Verdict::Accept { signed } = verdict else {
+                continue;
+            };
+            self.links[link].heard(from, now);
+            // Trusted: signed, or signing off. An allow-listed unsigned HEARTBEAT is not.
+            let trusted = signed || !self.signing.on();
+            self.on_inbound(link, inb, from, now, trusted);
         }
+        self.signing_reports(now);
         self.flush_notes();
+    }
+
+    fn signing_reports(&mut self, now: f64) {
+        for t in self.signing.reports(now) {
+            tracing::warn!("{t}");
+            self.text(4, &t);
+        }
     }
 
     fn addressed_to_us(&self, m: &MavMessage) -> bool {
@@ -434,7 +543,7 @@ impl Shell {
         }));
     }
 
-    fn on_inbound(&mut self, link: usize, inb: Inbound, from: SocketAddr, now: f64) {
+    fn on_inbound(&mut self, link: usize, inb: Inbound, from: SocketAddr, now: f64, trusted: bool) {
         let peer = Peer {
             link,
             sysid: inb.sysid,
@@ -472,16 +581,30 @@ impl Shell {
         }
         match &msg {
             MavMessage::HEARTBEAT(h) => {
-                if h.mavtype == MavType::MAV_TYPE_GCS
-                    || h.autopilot == MavAutopilot::MAV_AUTOPILOT_INVALID
-                {
-                    self.links[link].heard_heartbeat(from, now);
-                    if self.gcs_lost_reported {
-                        self.gcs_lost_reported = false;
-                        self.text(6, "ground station link regained");
+                let gcs = h.mavtype == MavType::MAV_TYPE_GCS
+                    || h.autopilot == MavAutopilot::MAV_AUTOPILOT_INVALID;
+                // Only a trusted HEARTBEAT keeps the link alive or moves it.
+                if !gcs || !trusted {
+                    return;
+                }
+                match self.links[link].heard_heartbeat(from, now) {
+                    Takeover::Peer | Takeover::Moved => {
+                        if self.gcs_lost_reported {
+                            self.gcs_lost_reported = false;
+                            self.text(6, "ground station link regained");
+                        }
                     }
+                    Takeover::RefusedNew => {
+                        let (name, peer) = (self.links[link].name, self.links[link].remote);
+                        self.text(
+                            4,
+                            &format!("{name} link: ignoring {from}, {peer} is talking"),
+                        );
+                    }
+                    Takeover::Refused => {}
                 }
             }
+            MavMessage::SETUP_SIGNING(m) => self.on_setup_signing(m, trusted),
             MavMessage::COMMAND_LONG(m) => self.on_command(link, peer, &Cmd::from_long(m), now),
             MavMessage::COMMAND_INT(m) => self.on_command(link, peer, &Cmd::from_int(m), now),
             MavMessage::SET_MODE(m) => {
@@ -677,6 +800,7 @@ impl Shell {
     fn on_tick(&mut self) {
         let now = now_s(self.t0);
         self.v.set_wall_clock(now);
+        self.sync_signing_clock();
         let tel = self.telemetry_clock.advance(now, None);
         self.publish(tel);
         // Plant watchdog.
