@@ -87,7 +87,7 @@ def test_signing_set_up_enforced_persisted_and_disabled(sim):
         link.mav.signing.secret_key = os.urandom(32)
         link.mav.param_set_send(link.target_system, 1, PARAM.encode(), 9.0, 9)
         link.mav.signing.secret_key = good
-        statustext(link, r"refused \d+ badly signed")
+        statustext(link, r"refused \d+ bad signature")
         assert abs(value(link) - 7.0) < 1e-6, "a junk-signed PARAM_SET changed the parameter"
 
         # A replayed signed frame: the first time obeyed, the second refused.
@@ -229,3 +229,57 @@ def test_signed_heartbeat_only_moves_a_signed_link(sim):
             raise LinkError("a signed HEARTBEAT never took the silent link")
     finally:
         intruder.close()
+
+
+def test_a_storm_of_unsigned_junk_signed_and_replayed_frames_changes_nothing(sim):
+    """SIGNING_STORM=N frames of each kind (default 300; the long form e.g. 20000): none obeyed,
+    every one counted, a few STATUSTEXTs, and the signed ground station still in control."""
+    n = int(os.environ.get("SIGNING_STORM", "300"))
+    key = os.urandom(32)
+    link = connect(sim)
+    try:
+        set_up_signing(link, key)
+        statustext(link, r"^signing on")
+        assert abs(link.param_set(PARAM, 6.0).value - 6.0) < 1e-6
+        replay = link.mav.param_set_encode(link.target_system, 1, PARAM.encode(), 1.0, 9).pack(link.mav)
+        link.conn.write(replay)  # obeyed once...
+        assert abs(link._param_reply(PARAM, 3.0).value - 1.0) < 1e-6
+        assert abs(link.param_set(PARAM, 6.0).value - 6.0) < 1e-6
+        plain = mavutil.mavlink.MAVLink(None, srcSystem=255, srcComponent=190)
+        junk = mavutil.mavlink.MAVLink(None, srcSystem=255, srcComponent=190)
+        junk.signing.secret_key = os.urandom(32)
+        junk.signing.sign_outgoing = True
+        junk.signing.timestamp = link.mav.signing.timestamp + 10**9  # far future: must not poison
+        for i in range(n):
+            v = 2.0 + (i % 7)
+            link.conn.write(plain.param_set_encode(link.target_system, 1, PARAM.encode(), v, 9).pack(plain))
+            link.conn.write(junk.param_set_encode(link.target_system, 1, PARAM.encode(), v, 9).pack(junk))
+            link.conn.write(replay)  # ...and never again
+            if i % 50 == 49:
+                # A signed round trip every 150 frames: the socket buffer never overflows (a
+                # lost datagram would be missing from the counts), and control is kept throughout.
+                assert abs(value(link) - 6.0) < 1e-6, "a storm frame changed the parameter"
+                print(f"storm: {3 * (i + 1)} frames sent", flush=True)
+        # Every frame counted: the reports (one per kind at once, then at most one per 5 s) reach
+        # the totals; the first frame of each kind was reported before, so totals are n or more.
+        totals: dict[str, int] = {}
+        rx = re.compile(r"refused \d+ (unsigned|bad signature|replayed) \((\d+) total\)")
+
+        def done(m) -> bool:
+            for g in rx.finditer(m.text):
+                totals[g.group(1)] = max(totals.get(g.group(1), 0), int(g.group(2)))
+            return all(totals.get(k, 0) >= n for k in ("unsigned", "bad signature", "replayed"))
+
+        for _, _, t in link.statustexts:  # the reports read during the storm's round trips
+            done(type("T", (), {"text": t}))
+        try:
+            link.wait_wall("signing reports with every refused frame counted", done, 30.0, types=["STATUSTEXT"])
+        except LinkError:
+            raise AssertionError(f"refusals counted {totals}, {n} of each sent") from None
+        texts = [t for _, _, t in link.statustexts if t.startswith("signing refused")]
+        print(f"storm: {3 * n} frames refused, counted {totals}, in {len(texts)} STATUSTEXTs")
+        assert abs(value(link) - 6.0) < 1e-6, "a storm frame changed the parameter"
+        assert abs(link.param_set(PARAM, 7.0).value - 7.0) < 1e-6, "the signed GCS lost control"
+        assert sim.autopilot.alive()
+    finally:
+        link.close()

@@ -172,6 +172,10 @@ pub async fn run(cfg: Config, shutdown: impl Future<Output = ()>) -> Result<(), 
         );
     }
     let local = |s: &UdpSocket| s.local_addr().map(|a| a.to_string()).unwrap_or_default();
+    // Before the "listening" line, so whoever waits for that one has seen this one.
+    if key.is_some() {
+        println!("autopilot signing on: unsigned ground-station messages are refused");
+    }
     println!(
         "autopilot listening plant={} mavsdk={}->{} gcs={}->{}",
         local(&plant),
@@ -180,9 +184,6 @@ pub async fn run(cfg: Config, shutdown: impl Future<Output = ()>) -> Result<(), 
         local(&links[1].sock),
         links[1].remote
     );
-    if key.is_some() {
-        println!("autopilot signing on: unsigned ground-station messages are refused");
-    }
     use std::io::Write;
     let _ = std::io::stdout().flush();
     let mut sh = Shell {
@@ -822,6 +823,8 @@ impl Shell {
                 self.v.gcs_lost();
             }
         }
+        // Refusals not reported yet (the rate limit held them back).
+        self.signing_reports(now);
         // Mission protocol timeouts.
         let outs = self.mission.on_tick(now);
         self.mission_out(outs);

@@ -101,9 +101,9 @@ impl Refusal {
     pub fn what(self) -> &'static str {
         match self {
             Refusal::Unsigned => "unsigned",
-            Refusal::BadSignature => "badly signed",
+            Refusal::BadSignature => "bad signature",
             Refusal::Replayed => "replayed",
-            Refusal::StaleStream => "stale-timestamp",
+            Refusal::StaleStream => "stale stream",
         }
     }
 }
@@ -268,8 +268,9 @@ impl Signing {
             }
             self.reported[i] = self.refused[i];
             self.next_report_s[i] = now_s + REPORT_EVERY_S;
+            // One STATUSTEXT (50 bytes) up to 10^5 refusals of a kind.
             out.push(format!(
-                "signing: refused {new} {} message(s) ({} in all)",
+                "signing refused {new} {} ({} total)",
                 r.what(),
                 self.refused[i]
             ));
@@ -452,21 +453,31 @@ mod tests {
         let mut s = on();
         s.check(1, 1, 76, None);
         let r = s.reports(100.0);
-        assert_eq!(r, vec!["signing: refused 1 unsigned message(s) (1 in all)"]);
+        assert_eq!(r, vec!["signing refused 1 unsigned (1 total)"]);
         s.check(1, 1, 76, None);
         s.check(1, 1, 76, None);
         // Another kind is reported at once; the first waits.
         s.check(1, 1, 76, sig(0, T0, false));
         assert_eq!(
             s.reports(101.0),
-            vec!["signing: refused 1 badly signed message(s) (1 in all)"]
+            vec!["signing refused 1 bad signature (1 total)"]
         );
         assert!(s.reports(104.9).is_empty());
         assert_eq!(
             s.reports(105.0),
-            vec!["signing: refused 2 unsigned message(s) (3 in all)"]
+            vec!["signing refused 2 unsigned (3 total)"]
         );
         assert!(s.reports(200.0).is_empty());
+    }
+
+    #[test]
+    fn a_report_fits_one_statustext() {
+        let mut s = on();
+        for _ in 0..99_999 {
+            s.check(1, 1, 76, sig(0, T0, false));
+        }
+        let r = s.reports(0.0);
+        assert!(r[0].len() <= 50, "{:?}", r[0]);
     }
 
     #[test]
