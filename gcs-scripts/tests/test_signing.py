@@ -59,6 +59,16 @@ def set_up_signing(link: Link, key: bytes) -> None:
     send_unsigned(link, lambda: link.mav.setup_signing_send(link.target_system, 1, key, link.mav.signing.timestamp))
 
 
+def local_port(sim, link: str) -> int:
+    """The autopilot's own port of a link ("gcs" or "mavsdk"), from its listening line."""
+    line = next(line for line in sim.autopilot.lines if "autopilot listening" in line)
+    return int(re.search(link + r"=[\d.]+:(\d+)->", line).group(1))
+
+
+def gcs_local_port(sim) -> int:
+    return local_port(sim, "gcs")
+
+
 def test_signing_set_up_enforced_persisted_and_disabled(sim):
     key = os.urandom(32)
     link = connect(sim)
@@ -98,6 +108,24 @@ def test_signing_set_up_enforced_persisted_and_disabled(sim):
         link.conn.write(frame)
         statustext(link, r"refused \d+ replayed")
         assert abs(value(link) - 4.0) < 1e-6, "a replayed PARAM_SET changed the parameter"
+        # Nor on the other link (one stream table for both). The MAVSDK link answers its own
+        # peer, so effects are read back here; frames on one socket are handled in order.
+        other = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        mavsdk_port = ("127.0.0.1", local_port(sim, "mavsdk"))
+
+        def signed(name: str, v: float) -> bytes:
+            return link.mav.param_set_encode(link.target_system, 1, name.encode(), v, 9).pack(link.mav)
+
+        def shows(name: str, v: float) -> bool:  # bounded read-back: no ordering across sockets
+            return any(abs(link.param_get(name).value - v) < 1e-6 for _ in range(20))
+
+        other.sendto(signed(PARAM, 3.5), mavsdk_port)
+        assert shows(PARAM, 3.5), "the MAVSDK link ignored a signed PARAM_SET"
+        other.sendto(frame, mavsdk_port)  # the replay, then a marker behind it
+        other.sendto(signed("MIS_TAKEOFF_ALT", 3.25), mavsdk_port)
+        assert shows("MIS_TAKEOFF_ALT", 3.25)
+        other.close()
+        assert abs(value(link) - 3.5) < 1e-6, "a frame replayed on the MAVSDK link was obeyed"
     finally:
         link.close()
 
@@ -114,7 +142,7 @@ def test_signing_set_up_enforced_persisted_and_disabled(sim):
         link.wait_heartbeat(30.0)  # only signed heartbeats get through pymavlink now
         send_unsigned(link, lambda: link.mav.param_set_send(link.target_system, 1, PARAM.encode(), 3.0, 9))
         statustext(link, r"refused \d+ unsigned")
-        assert abs(value(link) - 4.0) < 1e-6, "after the restart an unsigned PARAM_SET was obeyed"
+        assert abs(value(link) - 3.5) < 1e-6, "after the restart an unsigned PARAM_SET was obeyed"
 
         # Disabled by a signed SETUP_SIGNING with the all-zero key; then unsigned is obeyed.
         link.mav.signing.allow_unsigned_callback = lambda mav_, msg_id: True
@@ -140,11 +168,6 @@ def test_an_unsigned_setup_cannot_replace_the_key(sim):
         assert abs(link.param_set(PARAM, 6.5).value - 6.5) < 1e-6
     finally:
         link.close()
-
-
-def gcs_local_port(sim) -> int:
-    line = next(line for line in sim.autopilot.lines if "autopilot listening" in line)
-    return int(re.search(r"gcs=[\d.]+:(\d+)->", line).group(1))
 
 
 def test_a_heartbeat_from_another_port_does_not_take_a_talking_link(sim):
