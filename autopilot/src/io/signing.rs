@@ -5,13 +5,13 @@
 //!
 //! Pure: the shell passes the clock in, as signing ticks (10 µs since 2015-01-01, see
 //! [`ticks_from_unix_us`]) and wall seconds for the report rate; the SHA-256 check of a frame is
-//! done at the wire ([`super::wire::Signature`]). The key file is [`super::signing_key_file`].
+//! done at the wire ([`super::wire::parse_datagram_keyed`] fills [`FrameSignature`]). The key file is [`super::signing_key_file`].
 //!
 //! Policy (PX4 v1.18 and the spec):
 //! - No key: everything is accepted, signed or not (a signature is not checked).
 //! - Key set: unsigned frames are refused except HEARTBEAT and RADIO_STATUS (PX4's allow-list);
 //!   an unsigned HEARTBEAT neither moves a link nor counts as the ground station being alive
-//!   (that is the shell's business, it asks [`Verdict::Accept::signed`]). Badly signed frames,
+//!   (that is the shell's business: it reads `signed` in [`Verdict::Accept`]). Badly signed frames,
 //!   a timestamp not newer than its stream's last, and a new stream more than a minute older than
 //!   the local timestamp are refused. Every refusal is counted.
 //! - SETUP_SIGNING: accepted on any link while no key is set (trust on first use, as PX4); once a
