@@ -98,7 +98,9 @@ impl TargetMap {
             let vel = (r[hi] - r[lo]) / (ts * (hi - lo) as f64);
             let out = n - 1;
             xr[k * n + out - 1] = vel / self.chain_gain[out];
-            if let (Some(clip), true) = (self.tilt_clip, n >= 4) {
+            // The acceleration needs three samples: a horizon of one move (two nodes) keeps the
+            // steady tilt reference.
+            if let (Some(clip), true) = (self.tilt_clip, n >= 4 && nodes >= 3) {
                 let (lo, hi) = (
                     k.saturating_sub(1).min(nodes - 3),
                     (k.saturating_sub(1).min(nodes - 3)) + 2,
@@ -135,6 +137,22 @@ mod tests {
             assert!((next - &x).amax() < 1e-12, "{axis:?} not an equilibrium");
             assert!((xs[axis.output_index()] + 2.0).abs() < 1e-12);
             assert!((us + d).abs() < 1e-12, "input cancels the disturbance");
+        }
+    }
+
+    #[test]
+    fn horizons_of_one_and_two_moves_have_a_trajectory() {
+        // MPC_N = 1 (two nodes) indexed `nodes - 3` and panicked on arming.
+        for axis in Axis::ALL {
+            let (t, a, _) = map(axis);
+            let n = a.nrows();
+            for nodes in [1, 2, 3] {
+                let r: Vec<f64> = (0..nodes).map(|k| 0.1 * k as f64).collect();
+                let mut xr = vec![0.0; nodes * n];
+                let mut ur = vec![0.0; nodes.saturating_sub(1)];
+                t.trajectory(&r, 0.0, &mut xr, &mut ur);
+                assert!(xr.iter().all(|v| v.is_finite()), "{axis:?} {nodes} nodes");
+            }
         }
     }
 
