@@ -2,13 +2,12 @@
 //! The shell owns exactly one of these; everything here is synchronous and deterministic.
 
 use crate::control::nmpc::switcher::SwitcherConfig;
-use crate::control::nmpc::NmpcConfig;
 use crate::control::{CascadeConfig, ControlOutput, RefPoint};
 use crate::core::commander::{
     self, Context, Denied, Event, GcsLossAction, LandedState, NavMode, OffboardLossAction, PreArm,
     State,
 };
-use crate::core::controller::Controller;
+use crate::core::controller::{self, Controller, Installed, Lifecycle};
 use crate::core::geo::{yaw_enu_from_heading, GeoPoint, LocalOrigin};
 use crate::core::geofence::{self, Fence, Stored};
 use crate::core::mission::exec::{Finish, Frame, MissionExec};
@@ -55,6 +54,8 @@ pub enum Note {
     ItemReached(u16),
     /// The current item changed (MISSION_CURRENT now).
     CurrentChanged,
+    /// The vehicle set these parameters back (indices): announce the values, persist them.
+    ParamsReverted(Vec<usize>),
 }
 
 /// Home: where we armed.
@@ -134,6 +135,8 @@ pub struct ControlStats {
     pub softened: u32,
     /// Steps that used the fallback so far.
     pub fallbacks: u64,
+    /// Steps in which the controller panicked (caught; the trim input was commanded).
+    pub panics: u64,
     /// Solve time of the last step, µs (measured by the shell).
     pub solve_us: f64,
     /// Active controller (0 linear, 1 nonlinear).
@@ -146,8 +149,7 @@ pub struct Vehicle {
     /// Parameters (the shell applies PARAM_SET here).
     pub params: ParamTable,
     params_gen: u64,
-    cascade: Option<Controller>,
-    cascade_error: Option<String>,
+    ctl: Lifecycle,
     state: State,
     mode: NavMode,
     activity: Activity,
@@ -174,20 +176,22 @@ pub struct Vehicle {
     notes: Vec<Note>,
     pending_takeoff_alt: Option<f64>,
     pending_reposition: Option<Target>,
-    wanted_config: Option<SwitcherConfig>,
-    rebuild_requested: bool,
     offboard: Stream,
     wall_s: Option<f64>,
+    /// Test hook: the next control step panics inside the controller.
+    #[cfg(test)]
+    inject_panic: bool,
 }
 
 impl Vehicle {
     /// A vehicle whose local frame is anchored at `origin` (the plant's (0,0,0)).
-    pub fn new(params: ParamTable, origin: GeoPoint) -> Self {
+    pub fn new(mut params: ParamTable, origin: GeoPoint) -> Self {
+        // First build: synchronous (before the shell reports "listening").
+        let (ctl, warnings, reverted) = Lifecycle::start(&mut params);
         let mut v = Self {
+            params_gen: params.generation(),
             params,
-            params_gen: u64::MAX,
-            cascade: None,
-            cascade_error: None,
+            ctl,
             state: State::Disarmed,
             mode: NavMode::Hold,
             activity: Activity::Idle,
@@ -214,70 +218,29 @@ impl Vehicle {
             notes: vec![],
             pending_takeoff_alt: None,
             pending_reposition: None,
-            wanted_config: None,
-            rebuild_requested: false,
             offboard: Stream::default(),
             wall_s: None,
+            #[cfg(test)]
+            inject_panic: false,
         };
-        v.rebuild_if_needed();
+        for w in warnings {
+            v.note(4, w);
+        }
+        if !reverted.is_empty() {
+            v.notes.push(Note::ParamsReverted(reverted));
+        }
         v
     }
 
     /// The controller configuration the parameters describe (the kind, `MPC_CONTROLLER`, is
     /// applied per step and is not part of it).
     pub fn controller_config(p: &ParamTable) -> SwitcherConfig {
-        let cascade = Self::cascade_config(p);
-        let frac = p.get("MPC_SOLVE_FRAC");
-        SwitcherConfig {
-            nmpc: NmpcConfig {
-                ts_s: cascade.ts_s,
-                time_limit_s: (frac > 0.0).then(|| (frac * cascade.ts_s).min(0.99 * cascade.ts_s)),
-                ..NmpcConfig::default()
-            },
-            cascade,
-            ..SwitcherConfig::default()
-        }
+        controller::config_from(p)
     }
 
     /// The cascade configuration the parameters describe.
     pub fn cascade_config(p: &ParamTable) -> CascadeConfig {
-        CascadeConfig {
-            ts_s: p.get("MPC_TS"),
-            horizon: p.get("MPC_N") as usize,
-            q_diag: [
-                vec![
-                    p.get("MPC_QX_W"),
-                    p.get("MPC_QX_ANG"),
-                    p.get("MPC_QX_VEL"),
-                    p.get("MPC_QX_POS"),
-                ],
-                vec![
-                    p.get("MPC_QY_W"),
-                    p.get("MPC_QY_ANG"),
-                    p.get("MPC_QY_VEL"),
-                    p.get("MPC_QY_POS"),
-                ],
-                vec![p.get("MPC_QZ_VEL"), p.get("MPC_QZ_POS")],
-                vec![p.get("MPC_QYAW_RATE"), p.get("MPC_QYAW_ANG")],
-            ],
-            r: [
-                p.get("MPC_RX"),
-                p.get("MPC_RY"),
-                p.get("MPC_RZ"),
-                p.get("MPC_RYAW"),
-            ],
-            observer_poles: [
-                p.get("MPC_OBS_P1"),
-                p.get("MPC_OBS_P2"),
-                p.get("MPC_OBS_P3"),
-            ],
-            // 0 means no limit.
-            solver_time_fraction: match p.get("MPC_SOLVE_FRAC") {
-                f if f > 0.0 => f,
-                _ => CascadeConfig::NO_TIME_LIMIT,
-            },
-            ..CascadeConfig::default()
-        }
+        controller::cascade_config_from(p)
     }
 
     fn nav_config(&self) -> NavConfig {
@@ -297,73 +260,72 @@ impl Vehicle {
         }
     }
 
-    /// Rebuild the cascade when parameters changed (runtime ones take effect at the next step).
+    /// Note a parameter change (runtime ones take effect at the next step; controller ones
+    /// ask for a rebuild off the loop).
     fn rebuild_if_needed(&mut self) {
         if self.params.generation() == self.params_gen {
             return;
         }
         self.params_gen = self.params.generation();
-        let cfg = Self::controller_config(&self.params);
-        let same = self
-            .cascade
-            .as_ref()
-            .map(|c| c.config() == &cfg)
-            .unwrap_or(false);
-        if same {
-            self.wanted_config = None;
-        } else if self.cascade.is_none() {
-            // First build: synchronous (before the shell reports "listening").
-            let r = Controller::new(&cfg);
-            self.install_cascade(cfg, r);
-        } else {
-            // Building takes seconds (terminal sets): the shell builds it off the loop and
-            // hands it back with `install_cascade`; the old controller flies meanwhile.
-            self.wanted_config = Some(cfg);
-            self.rebuild_requested = false;
-        }
+        self.ctl.on_params(&self.params);
     }
 
-    /// A controller configuration to build off the loop (once per change), if any.
+    /// A controller configuration to build off the loop, if one is wanted and no build is in
+    /// flight (at most one at a time; the latest configuration wins).
     pub fn take_rebuild_request(&mut self) -> Option<SwitcherConfig> {
-        if self.rebuild_requested {
-            return None;
-        }
-        self.rebuild_requested = true;
-        self.wanted_config.clone()
+        self.rebuild_if_needed();
+        self.ctl.take_request()
+    }
+
+    /// Builds started off the loop so far.
+    pub fn rebuilds_started(&self) -> u64 {
+        self.ctl.rebuilds_started()
     }
 
     /// Install a controller built for `cfg` (stale builds, for a configuration that has since
-    /// changed again, are dropped). A failed build keeps the previous controller.
+    /// changed again, are dropped). A failed build keeps the previous controller and sets the
+    /// parameters that made it back, with a STATUSTEXT and their PARAM_VALUEs.
     pub fn install_cascade(&mut self, cfg: SwitcherConfig, built: Result<Controller, String>) {
-        if let Some(w) = &self.wanted_config {
-            if *w != cfg {
-                return;
-            }
-        }
-        self.wanted_config = None;
-        match built {
-            Ok(c) => {
-                if self.cascade.is_some() {
-                    self.note(6, "controller rebuilt with the new parameters".into());
-                }
-                self.cascade = Some(c);
-                self.cascade_error = None;
-            }
-            Err(e) => {
-                self.note(
-                    3,
-                    format!("controller rebuild failed, keeping the previous one: {e}"),
-                );
-                self.cascade_error = Some(e.to_string());
-            }
-        }
+        self.rebuild_if_needed();
+        let r = self.ctl.install(cfg, built, &mut self.params);
+        self.announce(r);
     }
 
     /// Build a pending controller now, on this thread (in-process use without a shell).
     pub fn rebuild_now(&mut self) {
-        if let Some(cfg) = self.wanted_config.clone() {
-            let r = Controller::new(&cfg);
-            self.install_cascade(cfg, r);
+        self.rebuild_if_needed();
+        if let Some(r) = self.ctl.build_now(&mut self.params) {
+            self.announce(r);
+        }
+    }
+
+    fn announce(&mut self, r: Installed) {
+        match r {
+            Installed::Stale => {}
+            Installed::Rebuilt { build, changed } => {
+                // "controller rebuilt #3: MPC_QX_VEL=1099" (the running number counts every
+                // build started, stale ones included).
+                let what: Vec<String> = changed
+                    .iter()
+                    .map(|&i| format!("{}={}", self.params.name(i), self.params.value(i)))
+                    .collect();
+                self.note(
+                    6,
+                    format!("controller rebuilt #{build}: {}", what.join(" ")),
+                );
+            }
+            Installed::Failed { error, reverted } => {
+                let names: Vec<&str> = reverted.iter().map(|&i| self.params.name(i)).collect();
+                self.note(
+                    3,
+                    format!(
+                        "controller rebuild failed, {} set back: {error}",
+                        names.join(", ")
+                    ),
+                );
+                self.rebuild_if_needed();
+                self.notes.push(Note::ParamsReverted(reverted));
+            }
         }
     }
 
@@ -452,7 +414,7 @@ impl Vehicle {
             plant_link_alive: self.plant_alive,
             estimate_valid: self.x.is_some(),
             home_set: self.home.is_some(),
-            controller_ready: self.cascade.is_some(),
+            controller_ready: self.ctl.flying().is_some(),
             geofence_breach: self.geofence_arm_check(),
         }
     }
@@ -788,8 +750,13 @@ impl Vehicle {
         }
     }
 
-    /// Validate and store a mission (nothing changes on refusal).
+    /// Validate and store a mission (nothing changes on refusal). An empty one clears, exactly
+    /// as [`Vehicle::clear_mission`] (MISSION_COUNT 0 and MISSION_CLEAR_ALL alike, as in PX4).
     pub fn store_mission(&mut self, raw: Vec<RawItem>) -> Result<(), ItemError> {
+        if raw.is_empty() {
+            self.clear_mission();
+            return Ok(());
+        }
         let items = mission::validate(
             &raw,
             self.home.as_ref().map(|h| &h.geo),
@@ -829,16 +796,20 @@ impl Vehicle {
         .map(|_| ())
     }
 
-    /// Remove the mission (refused while flying it).
-    pub fn clear_mission(&mut self) -> Result<(), Denied> {
-        if self.state == State::Mission {
-            return Err(Denied::NoMission);
-        }
+    /// Remove the mission. In flight, as PX4 does (its mission manager accepts the clear at any
+    /// time and the navigator, left without a mission, loiters): a vehicle flying the mission
+    /// holds where it is.
+    pub fn clear_mission(&mut self) {
         self.mission.clear();
         self.mission_current = 0;
         self.mission_state = MissionState::NoMission;
         self.notes.push(Note::CurrentChanged);
-        Ok(())
+        if self.state == State::Mission {
+            if let Err(e) = self.apply(Event::MissionDoneInAir) {
+                self.note(4, e.to_string());
+            }
+            self.note(4, "mission cleared in flight: holding position".into());
+        }
     }
 
     /// The stored geofence.
@@ -1013,7 +984,7 @@ impl Vehicle {
         if !self.armed() {
             return false;
         }
-        let ts = self.cascade.as_ref().map(|c| c.ts_s()).unwrap_or(0.1);
+        let ts = self.ctl.flying().map(|c| c.ts_s()).unwrap_or(0.1);
         let due = match self.last_control_s {
             None => true,
             Some(t) => now_s - t >= ts - 1e-6,
@@ -1021,7 +992,7 @@ impl Vehicle {
         if due {
             self.navigate(ts);
         }
-        due && self.cascade.is_some()
+        due && self.ctl.flying().is_some()
     }
 
     fn navigate(&mut self, ts: f64) {
@@ -1159,7 +1130,7 @@ impl Vehicle {
             return;
         }
         // Advance the reference one period and preview the horizon.
-        let n = self.cascade.as_ref().map(|c| c.horizon()).unwrap_or(1);
+        let n = self.ctl.flying().map(|c| c.horizon()).unwrap_or(1);
         if self.targets.is_empty() {
             if let Some(p) = self.planner {
                 self.targets.push(stop_at(&cfg, p.pos_enu_m, None));
@@ -1198,14 +1169,37 @@ impl Vehicle {
     /// Run the cascade on the current estimate and reference (the shell times this call).
     pub fn control_step(&mut self) {
         self.last_control_s = Some(self.now_s);
-        let (Some(c), Some(x)) = (self.cascade.as_mut(), self.x.as_ref()) else {
+        let (Some(c), Some(x)) = (self.ctl.flying_mut(), self.x.as_ref()) else {
             return;
         };
         if self.refs.is_empty() {
             return;
         }
         let nonlinear = self.params.get("MPC_CONTROLLER") as i64 == 1;
-        let (out, active): (ControlOutput, u8) = c.step(nonlinear, self.now_s, x, &self.refs);
+        #[cfg(test)]
+        let inject = std::mem::take(&mut self.inject_panic);
+        // The last line of defence: a panic in the controller must not take the process (and
+        // the vehicle) down. The step commands the trim input, the controller is rebuilt fresh
+        // off the loop and the ground stations are told.
+        let step = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            #[cfg(test)]
+            if inject {
+                panic!("injected controller panic");
+            }
+            c.step(nonlinear, self.now_s, x, &self.refs)
+        }));
+        let (out, active): (ControlOutput, u8) = match step {
+            Ok(r) => r,
+            Err(e) => {
+                let why = e
+                    .downcast_ref::<&str>()
+                    .map(|s| s.to_string())
+                    .or_else(|| e.downcast_ref::<String>().cloned())
+                    .unwrap_or_default();
+                self.on_controller_panic(&why);
+                return;
+            }
+        };
         let finite = out.u.iter().all(|v| v.is_finite());
         if out.fallback || !finite {
             self.stats.fallbacks += 1;
@@ -1230,6 +1224,22 @@ impl Vehicle {
         self.stats.active = active;
     }
 
+    fn on_controller_panic(&mut self, why: &str) {
+        self.stats.panics += 1;
+        self.stats.fallbacks += 1;
+        self.u = quad_model::trim_input(&quad_model::Params::nominal());
+        self.ctl.rebuild_fresh();
+        if self.stats.panics == 1 || self.stats.panics.is_multiple_of(100) {
+            self.note(
+                2,
+                format!(
+                    "controller panicked ({why}); trim thrust, rebuilding it ({} panics)",
+                    self.stats.panics
+                ),
+            );
+        }
+    }
+
     /// Record the solve time the shell measured.
     pub fn set_solve_time_us(&mut self, us: f64) {
         self.stats.solve_us = us;
@@ -1248,5 +1258,76 @@ mod param_default_tests {
             Vehicle::cascade_config(&ParamTable::new()),
             CascadeConfig::default()
         );
+    }
+}
+
+#[cfg(test)]
+mod panic_tests {
+    use super::*;
+
+    /// A panic inside the controller is caught: that step commands the trim input, a critical
+    /// STATUSTEXT goes out, a fresh controller is built and the vehicle keeps flying.
+    #[test]
+    fn a_panic_in_the_controller_is_caught_and_the_vehicle_keeps_flying() {
+        let mut p = ParamTable::new();
+        p.set("MPC_SOLVE_FRAC", 0.0, false).unwrap();
+        let origin = GeoPoint {
+            lat_deg: 47.397742,
+            lon_deg: 8.545594,
+            alt_amsl_m: 488.0,
+        };
+        let mut v = Vehicle::new(p, origin);
+        let model = quad_model::Params::nominal();
+        let (mut x, mut t) = (State12::zeros(), 0.0);
+        let tick = |v: &mut Vehicle, x: &mut State12, t: &mut f64| {
+            if v.on_state(*t, *x) {
+                v.control_step();
+            }
+            let u = v.actuators();
+            for _ in 0..10 {
+                *x = quad_model::rk4_step(&model, x, &u, &Vector3::zeros(), 0.001);
+                if x[ix::Z] < 0.0 {
+                    x[ix::Z] = 0.0;
+                    x[ix::VZ] = x[ix::VZ].max(0.0);
+                }
+            }
+            *t += 0.01;
+        };
+        for _ in 0..50 {
+            tick(&mut v, &mut x, &mut t);
+        }
+        v.request(Request::Arm).unwrap();
+        v.request(Request::Takeoff {
+            rel_alt_m: Some(2.0),
+        })
+        .unwrap();
+        for _ in 0..400 {
+            tick(&mut v, &mut x, &mut t);
+        }
+        v.take_notes();
+        v.inject_panic = true;
+        while v.inject_panic {
+            tick(&mut v, &mut x, &mut t);
+        }
+        assert_eq!(v.control_stats().panics, 1);
+        assert!(v.armed());
+        let notes = v.take_notes();
+        assert!(
+            notes.iter().any(
+                |n| matches!(n, Note::Text { severity: 2, text } if text.contains("panicked"))
+            ),
+            "{notes:?}"
+        );
+        let cfg = v
+            .take_rebuild_request()
+            .expect("a fresh controller is built");
+        let built = Controller::new(&cfg);
+        v.install_cascade(cfg, built);
+        for _ in 0..300 {
+            tick(&mut v, &mut x, &mut t);
+        }
+        assert!(v.armed() && v.state() == State::Hold, "{:?}", v.state());
+        assert!((x[ix::Z] - 2.0).abs() < 0.3, "z {}", x[ix::Z]);
+        assert_eq!(v.control_stats().panics, 1);
     }
 }

@@ -13,6 +13,7 @@ use crate::core::geofence;
 use crate::core::mission::item::ItemError;
 use crate::core::mission::RawItem;
 use crate::core::vehicle::Vehicle;
+use crate::io::wire::Unparsed;
 use mavlink::dialects::common::*;
 use num_traits::FromPrimitive;
 
@@ -92,20 +93,12 @@ impl Kind {
         }
     }
 
-    /// Clear (only the mission can refuse: while flying it).
-    fn clear(self, v: &mut Vehicle) -> Result<(), String> {
+    /// Clear (in flight too: a vehicle flying the mission holds, as in PX4).
+    fn clear(self, v: &mut Vehicle) {
         match self {
-            Kind::Mission => v
-                .clear_mission()
-                .map_err(|_| "mission clear refused: flying it".to_string()),
-            Kind::Fence => {
-                v.clear_fence();
-                Ok(())
-            }
-            Kind::Rally => {
-                v.clear_rally();
-                Ok(())
-            }
+            Kind::Mission => v.clear_mission(),
+            Kind::Fence => v.clear_fence(),
+            Kind::Rally => v.clear_rally(),
         }
     }
 }
@@ -127,6 +120,15 @@ pub struct Peer {
 pub enum Out {
     /// Send to a peer.
     Send(Peer, MavMessage),
+    /// MISSION_ACK to a peer echoing a mission type our dialect has no enum for (encoded raw).
+    AckRaw {
+        /// To.
+        peer: Peer,
+        /// Result.
+        result: MavMissionResult,
+        /// The raw MAV_MISSION_TYPE.
+        mission_type: u8,
+    },
     /// STATUSTEXT to everyone.
     Text(u8, String),
 }
@@ -403,18 +405,17 @@ impl MissionProtocol {
                     Some(Kind::Mission) => &[Kind::Mission],
                     Some(Kind::Fence) => &[Kind::Fence],
                     Some(Kind::Rally) => &[Kind::Rally],
-                    // ALL: the mission first, so that a refusal clears nothing.
+                    // ALL clears the three.
                     None => &[Kind::Mission, Kind::Fence, Kind::Rally],
                 };
-                let mut r = MavMissionResult::MAV_MISSION_ACCEPTED;
                 for k in kinds {
-                    if let Err(why) = k.clear(v) {
-                        out.push(Out::Text(4, why));
-                        r = MavMissionResult::MAV_MISSION_DENIED;
-                        break;
-                    }
+                    k.clear(v);
                 }
-                out.push(ack(peer, r, m.mission_type));
+                out.push(ack(
+                    peer,
+                    MavMissionResult::MAV_MISSION_ACCEPTED,
+                    m.mission_type,
+                ));
             }
             MavMessage::MISSION_SET_CURRENT(m) => {
                 if !v.set_current(m.seq) {
@@ -431,6 +432,76 @@ impl MissionProtocol {
             }
             _ => return None,
         }
+        Some(out)
+    }
+
+    /// A mission message our dialect could not parse: an item whose frame, command or mission
+    /// type it has no enum for, or another mission message with an unknown mission type. Refused
+    /// in the protocol's terms (MISSION_ACK UNSUPPORTED_FRAME / UNSUPPORTED, the type echoed);
+    /// an upload from the same peer is aborted and nothing stored changes. None if `u` is not a
+    /// mission message.
+    pub fn on_unparsed(&mut self, peer: Peer, u: &Unparsed) -> Option<Vec<Out>> {
+        let (mission_type, result, why) = match *u {
+            Unparsed::MissionItem {
+                seq,
+                command,
+                frame,
+                mission_type,
+                ..
+            } => {
+                let (result, what) = if MavMissionType::from_u8(mission_type).is_none() {
+                    (
+                        MavMissionResult::MAV_MISSION_UNSUPPORTED,
+                        format!("mission type {mission_type}"),
+                    )
+                } else if MavFrame::from_u8(frame).is_none() {
+                    (
+                        MavMissionResult::MAV_MISSION_UNSUPPORTED_FRAME,
+                        format!("frame {frame}"),
+                    )
+                } else {
+                    (
+                        MavMissionResult::MAV_MISSION_UNSUPPORTED,
+                        format!("command {command}"),
+                    )
+                };
+                (mission_type, result, format!("item {seq}: {what}"))
+            }
+            Unparsed::Mission {
+                msg_id,
+                mission_type,
+                ..
+            } => (
+                mission_type,
+                MavMissionResult::MAV_MISSION_UNSUPPORTED,
+                format!("message {msg_id}: mission type {mission_type}"),
+            ),
+            _ => return None,
+        };
+        let mut out = vec![];
+        let aborted = matches!(&self.xfer, Xfer::Upload { peer: p, .. } if *p == peer);
+        if aborted {
+            self.xfer = Xfer::Idle;
+        }
+        out.push(Out::Text(
+            4,
+            format!(
+                "mission refused: {why} not supported{}",
+                if aborted {
+                    "; upload aborted, stored items unchanged"
+                } else {
+                    ""
+                }
+            ),
+        ));
+        out.push(match MavMissionType::from_u8(mission_type) {
+            Some(mt) => ack(peer, result, mt),
+            None => Out::AckRaw {
+                peer,
+                result,
+                mission_type,
+            },
+        });
         Some(out)
     }
 
@@ -1164,5 +1235,111 @@ mod tests {
         );
         assert_eq!(acks(&out), vec![MavMissionResult::MAV_MISSION_UNSUPPORTED]);
         assert!(v.rally().raw().is_empty());
+    }
+
+    /// MISSION_COUNT 0 and MISSION_CLEAR_ALL behave alike in flight, as in PX4: accepted, the
+    /// mission is gone and the vehicle holds.
+    #[test]
+    fn count_zero_and_clear_all_both_clear_in_flight_and_hold() {
+        use crate::core::commander::State;
+        use crate::core::vehicle::Request;
+        let clear = MavMessage::MISSION_CLEAR_ALL(MISSION_CLEAR_ALL_DATA {
+            target_system: 1,
+            target_component: 1,
+            mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+        });
+        let zero = count(0, MavMissionType::MAV_MISSION_TYPE_MISSION);
+        let mut outcomes = vec![];
+        for msg in [zero, clear] {
+            let (mut p, mut v) = (MissionProtocol::default(), vehicle());
+            upload(&mut p, &mut v, &[item(0, 0.0001, 5.0)]);
+            v.request(Request::Arm).unwrap();
+            v.request(Request::MissionStart { first: None }).unwrap();
+            assert_eq!(v.state(), State::Mission);
+            let out = p.on_message(1.0, GCS, &msg, &mut v).unwrap();
+            outcomes.push((acks(&out), v.state(), v.mission().len(), v.armed()));
+        }
+        assert_eq!(
+            outcomes[0],
+            (
+                vec![MavMissionResult::MAV_MISSION_ACCEPTED],
+                State::Hold,
+                0,
+                true
+            )
+        );
+        assert_eq!(outcomes[0], outcomes[1], "COUNT 0 and CLEAR_ALL alike");
+    }
+
+    /// Values the dialect has no enum for are refused in mission terms; the upload in progress
+    /// is aborted and the stored mission is unchanged.
+    #[test]
+    fn unknown_frame_command_and_mission_type_are_refused() {
+        let (mut p, mut v) = (MissionProtocol::default(), vehicle());
+        upload(&mut p, &mut v, &[item(0, 0.0001, 5.0)]);
+        let id = v.mission().id();
+        let it = |frame: u8, command: u16, mission_type: u8| Unparsed::MissionItem {
+            seq: 0,
+            command,
+            frame,
+            mission_type,
+            target_system: 1,
+            target_component: 1,
+        };
+        let cases = [
+            (
+                it(200, 16, 0),
+                MavMissionResult::MAV_MISSION_UNSUPPORTED_FRAME,
+                0,
+            ),
+            (it(3, 0, 0), MavMissionResult::MAV_MISSION_UNSUPPORTED, 0),
+            (it(3, 16, 3), MavMissionResult::MAV_MISSION_UNSUPPORTED, 3),
+        ];
+        for (u, want, mt) in cases {
+            let out = p
+                .on_message(
+                    0.0,
+                    GCS,
+                    &count(2, MavMissionType::MAV_MISSION_TYPE_MISSION),
+                    &mut v,
+                )
+                .unwrap();
+            assert_eq!(requests(&out), vec![0]);
+            let out = p.on_unparsed(GCS, &u).unwrap();
+            let got = out.iter().find_map(|o| match o {
+                Out::Send(_, MavMessage::MISSION_ACK(a)) => Some((a.mavtype, a.mission_type as u8)),
+                Out::AckRaw {
+                    result,
+                    mission_type,
+                    ..
+                } => Some((*result, *mission_type)),
+                _ => None,
+            });
+            assert_eq!(got, Some((want, mt)), "{u:?}");
+            assert!(out.iter().any(|o| matches!(o, Out::Text(..))));
+            assert!(!p.busy(), "upload aborted");
+            assert_eq!(v.mission().id(), id, "stored mission unchanged");
+        }
+        for msg_id in [37, 38, 40, 43, 44, 45, 51] {
+            let u = Unparsed::Mission {
+                msg_id,
+                mission_type: 3,
+                target_system: 1,
+                target_component: 1,
+            };
+            let out = p.on_unparsed(GCS, &u).unwrap();
+            assert!(
+                out.iter().any(|o| matches!(
+                    o,
+                    Out::AckRaw {
+                        result: MavMissionResult::MAV_MISSION_UNSUPPORTED,
+                        mission_type: 3,
+                        ..
+                    }
+                )),
+                "message {msg_id}: {out:?}"
+            );
+        }
+        assert_eq!(v.mission().len(), 1);
     }
 }

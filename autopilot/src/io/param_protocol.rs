@@ -6,7 +6,15 @@
 //! is a normal whole number (a C-cast client such as plain pymavlink) is read as that number and
 //! echoed the same way; small bytewise integers are subnormal floats, so the two can't be confused.
 //! A refused set answers PARAM_VALUE with the old value (and a STATUSTEXT saying why).
+//!
+//! A set that would make a controller configuration the cheap checks refuse is refused the same
+//! way; one that passes them but then fails to build is set back by the vehicle once the build
+//! fails (`Note::ParamsReverted`: a PARAM_VALUE of the restored value and a STATUSTEXT).
+//! A PARAM_SET whose `param_type` our dialect has no enum for (0, 255...) is answered with
+//! PARAM_ERROR (MAV_PARAM_ERROR_TYPE_UNSUPPORTED, or DOES_NOT_EXIST for an unknown name), the
+//! PARAM_VALUE of the unchanged value for clients that predate PARAM_ERROR, and a STATUSTEXT.
 
+use crate::core::controller;
 use crate::io::wire::{char_array, char_str};
 use crate::params::{ParamKind, ParamTable};
 use mavlink::dialects::common::*;
@@ -48,6 +56,46 @@ fn value_msg(t: &ParamTable, index: usize, enc: Encoding) -> Option<MavMessage> 
         param_id: char_array(d.name),
         param_type,
     }))
+}
+
+/// The PARAM_VALUE of one parameter (bytewise integers), to announce a value the vehicle set.
+pub fn value(t: &ParamTable, index: usize) -> Option<MavMessage> {
+    value_msg(t, index, Encoding::Bytewise)
+}
+
+/// The reply to a PARAM_SET our dialect could not parse (a `param_type` it has no enum for).
+/// `param_id` is the raw 16-byte name; `to` the sender (system, component).
+pub fn on_unknown_type(
+    t: &ParamTable,
+    param_id: &[u8; 16],
+    param_type: u8,
+    to: (u8, u8),
+) -> Vec<Out> {
+    let id = char_array::<16>(&String::from_utf8_lossy(
+        &param_id[..param_id.iter().position(|&c| c == 0).unwrap_or(16)],
+    ));
+    let name = char_str(&id);
+    let index = ParamTable::index_of(&name);
+    let error = match index {
+        Some(_) => MavParamError::MAV_PARAM_ERROR_TYPE_UNSUPPORTED,
+        None => MavParamError::MAV_PARAM_ERROR_DOES_NOT_EXIST,
+    };
+    let mut out = vec![Out::Reply(MavMessage::PARAM_ERROR(PARAM_ERROR_DATA {
+        target_system: to.0,
+        target_component: to.1,
+        param_id: id,
+        param_index: index.map(|i| i as i16).unwrap_or(-1),
+        error,
+    }))];
+    out.push(Out::Text(
+        4,
+        match index {
+            Some(_) => format!("PARAM_SET refused: {name}: param_type {param_type} unknown"),
+            None => format!("PARAM_SET refused: unknown parameter {name:?}"),
+        },
+    ));
+    out.extend(index.and_then(|i| value(t, i)).map(Out::Reply));
+    out
 }
 
 /// Every parameter, for PARAM_REQUEST_LIST.
@@ -104,8 +152,18 @@ pub fn on_message(t: &mut ParamTable, armed: bool, msg: &MavMessage) -> Option<V
                 }
             };
             // A float NaN for a REAL32 parameter must be refused, not stored.
+            let old = t.value(i);
             match t.set(&name, value, armed) {
-                Ok(_) => out.push(Out::Changed),
+                Ok(_) => match controller::precheck(t) {
+                    Ok(()) => out.push(Out::Changed),
+                    Err(why) => {
+                        t.restore(i, old);
+                        out.push(Out::Text(
+                            4,
+                            format!("PARAM_SET refused: {name} = {value}: {why}"),
+                        ));
+                    }
+                },
                 Err(e) => out.push(Out::Text(4, format!("PARAM_SET refused: {e}"))),
             }
             out.extend(value_msg(t, i, enc).map(Out::Reply));

@@ -199,6 +199,8 @@ pub async fn run(cfg: Config, shutdown: impl Future<Output = ()>) -> Result<(), 
     tokio::pin!(shutdown);
     let (built_tx, mut built_rx) = tokio::sync::mpsc::unbounded_channel();
     loop {
+        // At most one build in flight (the vehicle coalesces: the latest configuration wins),
+        // so a flood of changes costs a few builds, one blocking thread and one controller.
         if let Some(cfg) = sh.v.take_rebuild_request() {
             let tx = built_tx.clone();
             tokio::task::spawn_blocking(move || {
@@ -319,6 +321,14 @@ impl Shell {
                     if let Some(m) = telemetry::mission_current::encode(&s) {
                         self.broadcast(&m);
                     }
+                }
+                Note::ParamsReverted(indices) => {
+                    for i in indices {
+                        if let Some(m) = param_protocol::value(&self.v.params, i) {
+                            self.broadcast(&m);
+                        }
+                    }
+                    self.save_params();
                 }
             }
         }
@@ -442,30 +452,7 @@ impl Shell {
         };
         let msg = match inb.msg {
             Ok(m) => m,
-            Err(Unparsed::Command {
-                command,
-                target_system,
-                target_component,
-            }) => {
-                if (target_system == 0 || target_system == self.id.sysid)
-                    && (target_component == 0 || target_component == 1)
-                {
-                    let f = self.links[link].enc.encode_raw_command_ack(
-                        command,
-                        MavResult::MAV_RESULT_UNSUPPORTED as u8,
-                        (peer.sysid, peer.compid),
-                    );
-                    self.links[link].send_raw(&f);
-                    self.text(
-                        4,
-                        &format!(
-                            "command {command} not supported (or a parameter has no valid value)"
-                        ),
-                    );
-                }
-                return;
-            }
-            Err(Unparsed::Other { .. }) => return,
+            Err(u) => return self.on_unparsed(link, peer, &u),
         };
         if !self.addressed_to_us(&msg) {
             return;
@@ -554,13 +541,7 @@ impl Shell {
             _ => {
                 let armed = self.v.armed();
                 if let Some(outs) = param_protocol::on_message(&mut self.v.params, armed, &msg) {
-                    for o in outs {
-                        match o {
-                            param_protocol::Out::Reply(m) => self.links[link].send(&m),
-                            param_protocol::Out::Text(s, t) => self.text(s, &t),
-                            param_protocol::Out::Changed => self.save_params(),
-                        }
-                    }
+                    self.param_out(link, outs);
                     return;
                 }
                 if let Some(outs) = self.mission.on_message(now, peer, &msg, &mut self.v) {
@@ -577,10 +558,75 @@ impl Shell {
         }
     }
 
+    /// A frame our dialect could not parse (an enum value it does not know), refused in its
+    /// microservice's terms when it is addressed to us.
+    fn on_unparsed(&mut self, link: usize, peer: Peer, u: &Unparsed) {
+        let Some((sys, comp)) = u.targets() else {
+            return;
+        };
+        if !((sys == 0 || sys == self.id.sysid) && (comp == 0 || comp == self.id.compid)) {
+            return;
+        }
+        match *u {
+            Unparsed::Command { command, .. } => {
+                let f = self.links[link].enc.encode_raw_command_ack(
+                    command,
+                    MavResult::MAV_RESULT_UNSUPPORTED as u8,
+                    (peer.sysid, peer.compid),
+                );
+                self.links[link].send_raw(&f);
+                self.text(
+                    4,
+                    &format!("command {command} not supported (or a parameter has no valid value)"),
+                );
+            }
+            Unparsed::ParamSet {
+                param_id,
+                param_type,
+                ..
+            } => {
+                let outs = param_protocol::on_unknown_type(
+                    &self.v.params,
+                    &param_id,
+                    param_type,
+                    (peer.sysid, peer.compid),
+                );
+                self.param_out(link, outs);
+            }
+            _ => {
+                if let Some(outs) = self.mission.on_unparsed(peer, u) {
+                    self.mission_out(outs);
+                }
+            }
+        }
+    }
+
+    fn param_out(&mut self, link: usize, outs: Vec<param_protocol::Out>) {
+        for o in outs {
+            match o {
+                param_protocol::Out::Reply(m) => self.links[link].send(&m),
+                param_protocol::Out::Text(s, t) => self.text(s, &t),
+                param_protocol::Out::Changed => self.save_params(),
+            }
+        }
+    }
+
     fn mission_out(&mut self, outs: Vec<mission_protocol::Out>) {
         for o in outs {
             match o {
                 mission_protocol::Out::Send(p, m) => self.links[p.link].send(&m),
+                mission_protocol::Out::AckRaw {
+                    peer: p,
+                    result,
+                    mission_type,
+                } => {
+                    let f = self.links[p.link].enc.encode_raw_mission_ack(
+                        result,
+                        mission_type,
+                        (p.sysid, p.compid),
+                    );
+                    self.links[p.link].send_raw(&f);
+                }
                 mission_protocol::Out::Text(s, t) => self.text(s, &t),
             }
         }

@@ -1,9 +1,10 @@
 //! MAVLink framing at the socket boundary: datagrams to messages (v1 and v2 accepted, CRC
 //! checked), messages to v2 frames. Frames that decode as MAVLink but carry a value our
-//! dialect has no enum for (a command id we don't know) are kept as [`Unparsed`] so the
-//! command handler can still refuse them with a COMMAND_ACK.
+//! dialect has no enum for (a command id, a `param_type`, a mission frame, command or type we
+//! don't know) are read from the raw payload into [`Unparsed`] so the microservice can still
+//! refuse them in its own terms (COMMAND_ACK, PARAM_ERROR, MISSION_ACK).
 
-use mavlink::dialects::common::{MavMessage, COMMAND_ACK_DATA};
+use mavlink::dialects::common::{MavMessage, MavMissionResult, COMMAND_ACK_DATA, MISSION_ACK_DATA};
 use mavlink::{MavHeader, MavlinkReader, Message};
 
 /// Our identity on every link.
@@ -27,11 +28,78 @@ pub enum Unparsed {
         /// Target component.
         target_component: u8,
     },
+    /// PARAM_SET with a `param_type` we have no enum for.
+    ParamSet {
+        /// The raw 16-byte name.
+        param_id: [u8; 16],
+        /// The raw MAV_PARAM_TYPE.
+        param_type: u8,
+        /// Target system.
+        target_system: u8,
+        /// Target component.
+        target_component: u8,
+    },
+    /// MISSION_ITEM / MISSION_ITEM_INT with a command, frame or mission type we have no enum for.
+    MissionItem {
+        /// Sequence number.
+        seq: u16,
+        /// The raw MAV_CMD.
+        command: u16,
+        /// The raw MAV_FRAME.
+        frame: u8,
+        /// The raw MAV_MISSION_TYPE.
+        mission_type: u8,
+        /// Target system.
+        target_system: u8,
+        /// Target component.
+        target_component: u8,
+    },
+    /// Another mission-protocol message (COUNT, REQUEST_LIST, REQUEST(_INT), CLEAR_ALL, partial
+    /// lists) with a mission type we have no enum for.
+    Mission {
+        /// Message id.
+        msg_id: u32,
+        /// The raw MAV_MISSION_TYPE.
+        mission_type: u8,
+        /// Target system.
+        target_system: u8,
+        /// Target component.
+        target_component: u8,
+    },
     /// Anything else.
     Other {
         /// Message id.
         msg_id: u32,
     },
+}
+
+impl Unparsed {
+    /// The (target system, target component) the frame names, if it names one.
+    pub fn targets(&self) -> Option<(u8, u8)> {
+        match *self {
+            Unparsed::Command {
+                target_system,
+                target_component,
+                ..
+            }
+            | Unparsed::ParamSet {
+                target_system,
+                target_component,
+                ..
+            }
+            | Unparsed::MissionItem {
+                target_system,
+                target_component,
+                ..
+            }
+            | Unparsed::Mission {
+                target_system,
+                target_component,
+                ..
+            } => Some((target_system, target_component)),
+            Unparsed::Other { .. } => None,
+        }
+    }
 }
 
 /// One received frame.
@@ -67,17 +135,48 @@ pub fn parse_datagram(buf: &[u8]) -> Vec<Inbound> {
 }
 
 fn unparsed(msg_id: u32, payload: &[u8]) -> Unparsed {
-    // COMMAND_LONG and COMMAND_INT both carry command (u16) at byte 28, targets at 30 and 31;
-    // MAVLink 2 truncates trailing zeros, so read with zero fill.
-    if msg_id == 76 || msg_id == 75 {
-        let b = |i: usize| payload.get(i).copied().unwrap_or(0);
-        return Unparsed::Command {
-            command: u16::from_le_bytes([b(28), b(29)]),
+    // Offsets are the wire order (fields sorted by size, extensions last); MAVLink 2 truncates
+    // trailing zeros, so read with zero fill.
+    let b = |i: usize| payload.get(i).copied().unwrap_or(0);
+    let u16_at = |i: usize| u16::from_le_bytes([b(i), b(i + 1)]);
+    let mission = |targets: usize, mission_type: usize| Unparsed::Mission {
+        msg_id,
+        mission_type: b(mission_type),
+        target_system: b(targets),
+        target_component: b(targets + 1),
+    };
+    match msg_id {
+        // COMMAND_INT, COMMAND_LONG: command at 28, targets at 30 and 31.
+        75 | 76 => Unparsed::Command {
+            command: u16_at(28),
             target_system: b(30),
             target_component: b(31),
-        };
+        },
+        // PARAM_SET: value f32, targets at 4 and 5, param_id at 6..22, param_type at 22.
+        23 => Unparsed::ParamSet {
+            param_id: std::array::from_fn(|i| b(6 + i)),
+            param_type: b(22),
+            target_system: b(4),
+            target_component: b(5),
+        },
+        // MISSION_ITEM, MISSION_ITEM_INT: 7 x 4 bytes, seq 28, command 30, targets 32/33,
+        // frame 34, current 35, autocontinue 36, mission_type 37.
+        39 | 73 => Unparsed::MissionItem {
+            seq: u16_at(28),
+            command: u16_at(30),
+            frame: b(34),
+            mission_type: b(37),
+            target_system: b(32),
+            target_component: b(33),
+        },
+        // MISSION_REQUEST_PARTIAL_LIST, MISSION_WRITE_PARTIAL_LIST: two i16, targets, type.
+        37 | 38 => mission(4, 6),
+        // MISSION_REQUEST, MISSION_COUNT, MISSION_REQUEST_INT: a u16, targets, type.
+        40 | 44 | 51 => mission(2, 4),
+        // MISSION_REQUEST_LIST, MISSION_CLEAR_ALL: targets, type.
+        43 | 45 => mission(0, 2),
+        _ => Unparsed::Other { msg_id },
     }
-    Unparsed::Other { msg_id }
 }
 
 /// Encodes frames with one sequence counter per link.
@@ -113,7 +212,7 @@ impl Encoder {
     }
 
     /// A COMMAND_ACK for a command id our dialect has no enum for (so the typed struct can't
-    /// carry it): encode with a placeholder id, patch the id bytes, recompute the CRC.
+    /// carry it). Payload: command u16 at 0, result at 2.
     pub fn encode_raw_command_ack(
         &mut self,
         command: u16,
@@ -126,27 +225,50 @@ impl Encoder {
             target_component: target.1,
             ..Default::default()
         });
-        let mut f = self.encode(&ack);
+        let [lo, hi] = command.to_le_bytes();
+        self.encode_patched(&ack, &[(0, lo), (1, hi), (2, result)])
+    }
+
+    /// A MISSION_ACK echoing a mission type our dialect has no enum for. Payload: targets at 0
+    /// and 1, result at 2, mission_type at 3.
+    pub fn encode_raw_mission_ack(
+        &mut self,
+        result: MavMissionResult,
+        mission_type: u8,
+        target: (u8, u8),
+    ) -> Vec<u8> {
+        let ack = MavMessage::MISSION_ACK(MISSION_ACK_DATA {
+            target_system: target.0,
+            target_component: target.1,
+            mavtype: result,
+            ..Default::default()
+        });
+        self.encode_patched(&ack, &[(3, mission_type)])
+    }
+
+    /// Encode `msg`, overwrite payload bytes (`(offset, value)`) the typed struct cannot carry,
+    /// re-truncate and recompute the CRC.
+    pub fn encode_patched(&mut self, msg: &MavMessage, patches: &[(usize, u8)]) -> Vec<u8> {
+        let f = self.encode(msg);
         let len = f[1] as usize;
         if f.len() < 10 + len + 2 {
             return f;
         }
-        // Payload: command u16, result u8, progress, result_param2, targets. Re-serialize the
-        // first three bytes; the length may grow if the placeholder truncated them.
+        // The length may grow if the placeholder's zeros were truncated.
         let mut payload = f[10..10 + len].to_vec();
-        payload.resize(payload.len().max(3), 0);
-        payload[0..2].copy_from_slice(&command.to_le_bytes());
-        payload[2] = result;
+        for &(at, v) in patches {
+            payload.resize(payload.len().max(at + 1), 0);
+            payload[at] = v;
+        }
         while payload.len() > 1 && payload.last() == Some(&0) {
             payload.pop();
         }
         let mut frame = f[..10].to_vec();
         frame[1] = payload.len() as u8;
         frame.extend_from_slice(&payload);
-        let crc = mavlink::calculate_crc(&frame[1..], MavMessage::extra_crc(77));
+        let crc = mavlink::calculate_crc(&frame[1..], MavMessage::extra_crc(msg.message_id()));
         frame.extend_from_slice(&crc.to_le_bytes());
-        f = frame;
-        f
+        frame
     }
 }
 
@@ -212,5 +334,87 @@ mod tests {
             }
             other => panic!("{other:?}"),
         }
+    }
+
+    /// PARAM_SET with param_type 0 / 255, items with frame 200 or command 0 and mission type 3
+    /// fail the typed parse; what the reply needs is read from the raw payload.
+    #[test]
+    fn unknown_enum_values_are_read_from_the_raw_payload() {
+        let mut e = Encoder::new(Identity {
+            sysid: 245,
+            compid: 190,
+        });
+        let set = MavMessage::PARAM_SET(PARAM_SET_DATA {
+            param_value: 3.0,
+            target_system: 1,
+            target_component: 1,
+            param_id: char_array("MPC_N"),
+            param_type: MavParamType::MAV_PARAM_TYPE_REAL32,
+        });
+        for ty in [0u8, 255] {
+            let f = e.encode_patched(&set, &[(22, ty)]);
+            match parse_datagram(&f)[0].msg {
+                Err(Unparsed::ParamSet {
+                    param_id,
+                    param_type,
+                    target_system: 1,
+                    target_component: 1,
+                }) => {
+                    assert_eq!(&param_id[..6], b"MPC_N\0");
+                    assert_eq!(param_type, ty);
+                }
+                ref other => panic!("{other:?}"),
+            }
+        }
+        let item = MavMessage::MISSION_ITEM_INT(MISSION_ITEM_INT_DATA {
+            seq: 4,
+            command: MavCmd::MAV_CMD_NAV_WAYPOINT,
+            target_system: 1,
+            target_component: 1,
+            frame: MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT,
+            ..Default::default()
+        });
+        let f = e.encode_patched(&item, &[(34, 200)]);
+        assert!(matches!(
+            parse_datagram(&f)[0].msg,
+            Err(Unparsed::MissionItem {
+                seq: 4,
+                frame: 200,
+                command: 16,
+                mission_type: 0,
+                ..
+            })
+        ));
+        let f = e.encode_patched(&item, &[(30, 0), (31, 0)]);
+        assert!(matches!(
+            parse_datagram(&f)[0].msg,
+            Err(Unparsed::MissionItem {
+                command: 0,
+                frame: 3,
+                ..
+            })
+        ));
+        let count = MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
+            count: 2,
+            target_system: 1,
+            target_component: 1,
+            ..Default::default()
+        });
+        let f = e.encode_patched(&count, &[(4, 3)]);
+        assert_eq!(
+            parse_datagram(&f)[0].msg,
+            Err(Unparsed::Mission {
+                msg_id: 44,
+                mission_type: 3,
+                target_system: 1,
+                target_component: 1
+            })
+        );
+        // The raw MISSION_ACK carries the unknown type back (and passes the CRC).
+        let f = e.encode_raw_mission_ack(MavMissionResult::MAV_MISSION_UNSUPPORTED, 3, (245, 190));
+        let mut r = MavlinkReader::new(&f[..]);
+        let raw = r.read_any_raw_message::<MavMessage>().unwrap();
+        assert_eq!(raw.message_id(), 47);
+        assert_eq!(&raw.payload()[..4], &[245, 190, 3, 3]);
     }
 }

@@ -149,6 +149,26 @@ impl ParamTable {
         defs::DEFS.get(index).map(|d| (d, self.values[index]))
     }
 
+    /// Value at an index (`index < len()`).
+    pub fn value(&self, index: usize) -> f64 {
+        self.values[index]
+    }
+
+    /// Name at an index (`index < len()`).
+    pub fn name(&self, index: usize) -> &'static str {
+        defs::DEFS[index].name
+    }
+
+    /// Set a value the vehicle itself chose back (a default, or the value a controller was built
+    /// from), bypassing the armed check; the value must come from a valid table.
+    pub fn restore(&mut self, index: usize, value: f64) {
+        debug_assert!(Self::check(&defs::DEFS[index], value, false).is_ok());
+        if self.values[index] != value {
+            self.values[index] = value;
+            self.generation += 1;
+        }
+    }
+
     /// Value by name; panics only on a name that is not declared (a programming error).
     pub fn get(&self, name: &str) -> f64 {
         match Self::index_of(name) {
@@ -337,19 +357,74 @@ mod tests {
     }
 }
 
+/// The parameter table of `docs/mavlink.md`, generated from [`defs::DEFS`] (one row each).
+pub fn docs_table() -> String {
+    let num = |d: &ParamDef, v: f64| match d.kind {
+        ParamKind::Int => format!("{}", v as i64),
+        ParamKind::Real if v != 0.0 && (v.abs() >= 1e6 || v.abs() < 1e-3) => format!("{v:e}"),
+        ParamKind::Real => format!("{v:?}"),
+    };
+    let mut t = String::from(
+        "| name | type | default | range | unit | mutability | meaning |\n|---|---|---|---|---|---|---|\n",
+    );
+    for d in defs::DEFS {
+        t.push_str(&format!(
+            "| `{}` | {} | {} | [{}, {}] | {} | {} | {} |\n",
+            d.name,
+            match d.kind {
+                ParamKind::Real => "REAL32",
+                ParamKind::Int => "INT32",
+            },
+            num(d, d.default),
+            num(d, d.min),
+            num(d, d.max),
+            d.unit,
+            match d.mutability {
+                Mutability::SetupOnly => "setup-only",
+                Mutability::Runtime => "runtime",
+            },
+            d.doc
+        ));
+    }
+    t
+}
+
 #[cfg(test)]
 mod doc_tests {
+    const DOC: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../docs/mavlink.md");
+
+    /// The table in the docs is the one `docs_table` generates from `defs.rs`, row for row.
+    /// `UPDATE_DOCS=1 cargo test -p autopilot --lib params::doc_tests` rewrites it.
     #[test]
-    fn every_parameter_is_documented() {
-        let doc =
-            std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../docs/mavlink.md"))
-                .unwrap();
-        for d in super::defs::DEFS {
-            assert!(
-                doc.contains(&format!("| `{}` |", d.name)),
-                "{} missing from docs/mavlink.md",
-                d.name
+    fn the_docs_table_is_generated_from_defs() {
+        let doc = std::fs::read_to_string(DOC).unwrap();
+        let want = super::docs_table();
+        let start = doc
+            .find("| name | type | default |")
+            .expect("parameter table in docs/mavlink.md");
+        let end = start
+            + doc[start..]
+                .find("\n\n")
+                .map(|i| i + 1)
+                .unwrap_or(doc.len() - start);
+        if std::env::var_os("UPDATE_DOCS").is_some() {
+            let new = format!("{}{}{}", &doc[..start], want, &doc[end..]);
+            std::fs::write(DOC, new).unwrap();
+            return;
+        }
+        let have: Vec<&str> = doc[start..end].lines().collect();
+        for (i, w) in want.lines().enumerate() {
+            assert_eq!(
+                have.get(i).copied(),
+                Some(w),
+                "docs/mavlink.md parameter row {i} differs from defs.rs \
+                 (UPDATE_DOCS=1 cargo test -p autopilot --lib params::doc_tests)"
             );
         }
+        assert_eq!(
+            have.len(),
+            want.lines().count(),
+            "extra rows in the docs table"
+        );
     }
 }
