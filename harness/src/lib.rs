@@ -3,10 +3,12 @@
 //! - [`procs`]: start `sitl-plant` and `autopilot` as real processes on free loopback ports, from
 //!   any program plus leading arguments (`target/<profile>/sitl-plant`, or `mpc-sitl plant`),
 //!   reading their `listening` lines; children are killed on drop.
+//! - [`garbage`]: one seeded generator of hostile datagrams for the attack tests.
 //! - [`client`]: an async ground station: heartbeats, commands with ACK and retries, mission
 //!   upload/download, parameters, telemetry watch and waits on vehicle time.
 
 pub mod client;
+pub mod garbage;
 pub mod procs;
 
 pub use client::{Client, ClientError, Item};

@@ -2,6 +2,8 @@
 //!
 //! Shared helpers: the mission used by the tests, built around the vehicle's home.
 
+pub mod procfs;
+
 use mavlink::dialects::common::MavCmd;
 use quad_model::geo::GeoPoint;
 use sitl_harness::Item;

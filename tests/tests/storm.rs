@@ -1,0 +1,335 @@
+//! Garbage storms over real sockets (issue 10, attack tests): the shared generator
+//! (`sitl_harness::garbage`) sends random bytes, truncated and bit-flipped frames, CRC-valid
+//! frames with random and extreme payloads for every message id of the common dialect, and typed
+//! messages with hostile fields, to every socket of both processes from foreign addresses. Then
+//! the vehicle still flies a mission, its parameters are as they were and its thread count has
+//! not grown.
+//!
+//! Short form in the suite: 10^5 frames. Long form: `STORM_FRAMES=1000000 STORM_SEED=7 cargo test
+//! -p sitl-tests --test storm -- --nocapture`. The 3 000 frames/s measurement of lockstep and real
+//! time speed is `#[ignore]`d (it measures wall time): `cargo test --release -p sitl-tests --test
+//! storm -- --ignored --nocapture` (`STORM_RATE`, `STORM_WINDOW_S` to change it).
+
+use mavlink::dialects::common::*;
+use quad_model::geo::GeoPoint;
+use sitl_harness::garbage::{Garbage, KINDS};
+use sitl_harness::{Client, Program, Sitl, SitlOptions};
+use sitl_plant::truth_log;
+use sitl_tests::procfs;
+use std::collections::HashMap;
+use std::net::SocketAddr;
+use std::time::{Duration, Instant};
+use tokio::net::UdpSocket;
+
+fn programs() -> (Program, Program) {
+    let exe = env!("CARGO_BIN_EXE_sitl-proc");
+    (
+        Program::new(exe, &["plant"]),
+        Program::new(exe, &["autopilot"]),
+    )
+}
+
+fn env_u64(name: &str, default: u64) -> u64 {
+    std::env::var(name)
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(default)
+}
+
+/// One attacked socket: a name, its address, the attacker's generator (with the system id it
+/// claims) and socket.
+struct Target {
+    name: &'static str,
+    to: SocketAddr,
+    gen: Garbage,
+    from: UdpSocket,
+    sent: u64,
+}
+
+/// Every socket of both processes, each attacked from its own foreign port.
+async fn every_socket(sitl: &Sitl, seed: u64) -> Vec<Target> {
+    let list = [
+        ("autopilot mavsdk link", sitl.autopilot_mavsdk, 245u8),
+        ("autopilot gcs link", sitl.autopilot_gcs, 255),
+        // Posing as the plant (its system id) from another address: the autopilot ignores it.
+        ("autopilot plant socket", sitl.autopilot_plant, 200),
+        // Another system id: the plant's link is locked to the autopilot's and never moves.
+        ("plant link", sitl.plant_link, 77),
+        ("plant sim-control", sitl.sim_control, 245),
+    ];
+    let mut out = vec![];
+    for (i, (name, to, sysid)) in list.into_iter().enumerate() {
+        out.push(Target {
+            name,
+            to,
+            gen: Garbage::new(seed.wrapping_add(i as u64), sysid),
+            from: UdpSocket::bind("127.0.0.1:0").await.unwrap(),
+            sent: 0,
+        });
+    }
+    out
+}
+
+/// Send `total` datagrams round-robin over the targets, `rate_hz` per second overall (0: as
+/// fast as the sockets take them, with a pause every 64 so the receivers get to run).
+async fn storm(targets: &mut [Target], total: u64, rate_hz: f64) {
+    let t0 = Instant::now();
+    let n = targets.len() as u64;
+    let step = (total / 10).max(1);
+    for i in 0..total {
+        let t = &mut targets[(i % n) as usize];
+        let d = t.gen.next_datagram();
+        let _ = t.from.send_to(&d, t.to).await;
+        t.sent += 1;
+        if rate_hz > 0.0 {
+            let due = Duration::from_secs_f64((i + 1) as f64 / rate_hz);
+            if let Some(wait) = due.checked_sub(t0.elapsed()) {
+                if wait > Duration::from_millis(2) {
+                    tokio::time::sleep(wait).await;
+                }
+            }
+        } else if i % 64 == 63 {
+            tokio::time::sleep(Duration::from_millis(1)).await;
+        }
+        if (i + 1) % step == 0 && rate_hz == 0.0 {
+            println!("storm: {} / {total} frames", i + 1);
+        }
+    }
+}
+
+fn port_drops(addrs: &[SocketAddr]) -> Vec<u64> {
+    addrs
+        .iter()
+        .map(|a| procfs::udp_drops(a.port()).unwrap_or(0))
+        .collect()
+}
+
+fn bits(m: &HashMap<String, (f32, MavParamType)>) -> Vec<(String, u32)> {
+    let mut v: Vec<(String, u32)> = m.iter().map(|(k, v)| (k.clone(), v.0.to_bits())).collect();
+    v.sort();
+    v
+}
+
+async fn home_of(c: &Client) -> GeoPoint {
+    let h = c.home().await.expect("home");
+    GeoPoint {
+        lat_deg: h.latitude as f64 * 1e-7,
+        lon_deg: h.longitude as f64 * 1e-7,
+        alt_m: h.altitude as f64 * 1e-3,
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn storm_on_every_socket_then_fly_a_mission() {
+    let total = env_u64("STORM_FRAMES", 100_000);
+    let seed = env_u64("STORM_SEED", 1);
+    let (p, a) = programs();
+    let mut sitl = Sitl::start(SitlOptions::new(p, a)).await.expect("start");
+    let c = sitl.mavsdk_client().unwrap();
+    let g = sitl.gcs_client().unwrap();
+    c.wait_heartbeat(Duration::from_secs(10)).await.unwrap();
+    g.wait_heartbeat(Duration::from_secs(10)).await.unwrap();
+    let home = home_of(&c).await;
+    let params_before = c.param_list().await.expect("parameter list");
+    let pid = sitl.autopilot.id().unwrap();
+    let (rss0, threads0) = procfs::status(pid).unwrap_or((0, 0));
+    let mut targets = every_socket(&sitl, seed).await;
+    let addrs: Vec<SocketAddr> = targets.iter().map(|t| t.to).collect();
+    let drops0 = port_drops(&addrs);
+    let texts0 = c.texts().len();
+
+    storm(&mut targets, total, 0.0).await;
+
+    // Both processes are alive and the autopilot still answers on the attacked link.
+    c.wait_for(Duration::from_secs(5), "telemetry after the storm", |_| {
+        Some(())
+    })
+    .await
+    .unwrap();
+    let a_alive = sitl.autopilot.try_wait().unwrap().is_none();
+    let p_alive = sitl.plant.try_wait().unwrap().is_none();
+    assert!(
+        a_alive && p_alive,
+        "alive after the storm (autopilot {a_alive}, plant {p_alive})"
+    );
+    let drops = port_drops(&addrs);
+    for (i, t) in targets.iter().enumerate() {
+        println!(
+            "storm: {:<24} {:>7} sent, {:>7} dropped by the full receive buffer",
+            t.name,
+            t.sent,
+            drops[i].saturating_sub(drops0[i])
+        );
+    }
+    println!(
+        "storm: kinds {:?} = {:?} (per socket)",
+        KINDS,
+        targets[0].gen.counts()
+    );
+    let (rss1, threads1) = procfs::status(pid).unwrap_or((0, 0));
+    println!(
+        "storm: autopilot VmRSS {rss0} -> {rss1} kB, threads {threads0} -> {threads1}, \
+         {} STATUSTEXTs reached the MAVSDK client",
+        c.texts().len() - texts0
+    );
+    // No garbage starts a thread (a rebuild would: hostile parameter values are all invalid).
+    assert!(
+        threads1 <= threads0,
+        "autopilot threads {threads0} -> {threads1}"
+    );
+
+    // Nothing stored changed: every parameter has its old value, bit for bit.
+    let params_after = c.param_list().await.expect("parameter list after");
+    assert_eq!(bits(&params_after), bits(&params_before));
+    // It still refuses in protocol terms.
+    assert_eq!(
+        c.command_long(
+            MavCmd::MAV_CMD_DO_SET_SERVO,
+            [1.0, 1500.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+        )
+        .await
+        .unwrap(),
+        MavResult::MAV_RESULT_UNSUPPORTED
+    );
+
+    // Then it flies the mission of the end-to-end test.
+    c.set_mode(4, 3).await.unwrap();
+    c.param_set("MIS_TAKEOFF_ALT", 3.0, MavParamType::MAV_PARAM_TYPE_REAL32)
+        .await
+        .unwrap();
+    c.arm().await.expect("arm after the storm");
+    c.takeoff().await.unwrap();
+    c.wait_until(60.0, Duration::from_secs(60), "at 3 m in Hold", |c| {
+        c.px4_mode() == Some((4, 3)) && c.relative_alt_m().map(|a| a > 2.6).unwrap_or(false)
+    })
+    .await
+    .unwrap();
+    let (items, wps) = sitl_tests::square_mission(&home);
+    c.upload_mission(&items)
+        .await
+        .unwrap()
+        .expect("mission accepted");
+    assert_eq!(c.download_mission().await.unwrap(), items);
+    c.start_mission().await.expect("start mission");
+    c.wait_until(400.0, Duration::from_secs(180), "mission complete and disarmed", |c| {
+        let done = matches!(c.latest(42), Some(MavMessage::MISSION_CURRENT(m)) if m.mission_state == MissionState::MISSION_STATE_COMPLETE);
+        done && !c.armed()
+    })
+    .await
+    .unwrap();
+    assert_eq!(c.reached(), vec![0, 1, 2, 3, 4]);
+
+    // The plant's truth: as good as the end-to-end flight without a storm (fly_mission.rs).
+    let t = truth_log::read(&sitl.stop().await).unwrap();
+    for (e, n, alt) in wps {
+        let closest = t
+            .iter()
+            .map(|s| {
+                let p = s.pos_enu_m;
+                ((p[0] - e).powi(2) + (p[1] - n).powi(2) + (p[2] - alt).powi(2)).sqrt()
+            })
+            .fold(f64::INFINITY, f64::min);
+        assert!(
+            closest < 1.6,
+            "passed {closest:.2} m from ({e}, {n}, {alt})"
+        );
+    }
+    let zmax = t.iter().map(|s| s.pos_enu_m[2]).fold(0.0, f64::max);
+    assert!(
+        zmax > 4.5 && zmax < 6.0,
+        "RTL at RTL_RETURN_ALT: max z {zmax}"
+    );
+    let tilt = t
+        .iter()
+        .map(|s| s.roll_pitch_rad[0].abs().max(s.roll_pitch_rad[1].abs()))
+        .fold(0.0, f64::max);
+    assert!(tilt < 0.15, "max tilt {tilt} rad");
+    let last = t.last().unwrap();
+    assert!(last.landed && last.pos_enu_m[0].hypot(last.pos_enu_m[1]) < 1.0);
+}
+
+/// Vehicle seconds per wall second over `window`, and the autopilot's CPU ticks in it, while
+/// `storm` (if any) sends its frames at `rate_hz`.
+async fn speed_over(
+    c: &Client,
+    pid: u32,
+    window: Duration,
+    storm_on: Option<(&mut [Target], f64)>,
+) -> (f64, u64) {
+    let cpu0 = procfs::cpu_ticks(pid).unwrap_or(0);
+    // Start on a fresh vehicle time.
+    let _ = c
+        .wait_for(Duration::from_secs(2), "attitude", |r| {
+            matches!(r.msg, MavMessage::ATTITUDE_QUATERNION(_)).then_some(())
+        })
+        .await;
+    let (w0, v0) = (Instant::now(), c.vehicle_time_s().unwrap_or(0.0));
+    match storm_on {
+        Some((targets, rate)) => {
+            let n = (rate * window.as_secs_f64()) as u64;
+            storm(targets, n, rate).await;
+        }
+        None => tokio::time::sleep(window).await,
+    }
+    let (w1, v1) = (Instant::now(), c.vehicle_time_s().unwrap_or(0.0));
+    let cpu1 = procfs::cpu_ticks(pid).unwrap_or(0);
+    ((v1 - v0) / (w1 - w0).as_secs_f64(), cpu1 - cpu0)
+}
+
+/// Measures (prints, asserts nothing about time): lockstep and real-time speed in a hover, with
+/// and without a garbage storm of `STORM_RATE` (3 000) frames/s on the two GCS links; the
+/// autopilot's CPU, memory and threads.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[ignore = "measures wall-clock speed; run on demand with --ignored --nocapture"]
+async fn storm_3000_fps_on_the_gcs_links_speed_and_memory() {
+    let rate = env_u64("STORM_RATE", 3000) as f64;
+    let window = Duration::from_secs(env_u64("STORM_WINDOW_S", 10));
+    for realtime in [false, true] {
+        let (p, a) = programs();
+        let mut o = SitlOptions::new(p, a);
+        if realtime {
+            o.plant_args.push("--realtime".into());
+        }
+        let mut sitl = Sitl::start(o).await.expect("start");
+        let c = sitl.mavsdk_client().unwrap();
+        let g = sitl.gcs_client().unwrap();
+        c.wait_heartbeat(Duration::from_secs(10)).await.unwrap();
+        g.wait_heartbeat(Duration::from_secs(10)).await.unwrap();
+        c.param_set("MIS_TAKEOFF_ALT", 3.0, MavParamType::MAV_PARAM_TYPE_REAL32)
+            .await
+            .unwrap();
+        c.arm().await.expect("arm");
+        c.takeoff().await.unwrap();
+        c.wait_until(60.0, Duration::from_secs(120), "hover at 3 m", |c| {
+            c.px4_mode() == Some((4, 3)) && c.relative_alt_m().map(|a| a > 2.6).unwrap_or(false)
+        })
+        .await
+        .unwrap();
+        let pid = sitl.autopilot.id().unwrap();
+        let mut targets = every_socket(&sitl, 11).await;
+        targets.truncate(2); // the two GCS links
+        let st0 = procfs::status(pid).unwrap_or((0, 0));
+        let texts0 = c.texts().len();
+        let (quiet, cpu_q) = speed_over(&c, pid, window, None).await;
+        let (stormy, cpu_s) = speed_over(&c, pid, window, Some((&mut targets, rate))).await;
+        let st1 = procfs::status(pid).unwrap_or((0, 0));
+        let sent: u64 = targets.iter().map(|t| t.sent).sum();
+        let ticks = procfs::clock_ticks_per_s() as f64 * window.as_secs_f64();
+        println!(
+            "{}: quiet {quiet:.2} vehicle s / wall s (autopilot CPU {:.0} %), storm {stormy:.2} \
+             ({:.0} %), ratio {:.2}; {sent} frames at {rate} /s; VmRSS {} -> {} kB, threads {} -> {}; \
+             {} STATUSTEXTs to the MAVSDK client",
+            if realtime { "real time" } else { "lockstep" },
+            cpu_q as f64 / ticks * 100.0,
+            cpu_s as f64 / ticks * 100.0,
+            stormy / quiet,
+            st0.0,
+            st1.0,
+            st0.1,
+            st1.1,
+            c.texts().len() - texts0,
+        );
+        assert!(c.armed(), "still flying after the storm");
+        sitl.stop().await;
+    }
+}
