@@ -187,7 +187,13 @@ impl Shell {
                 self.sim.set_next_disturbances(d);
             }
             if let Some(note) = &reply.note {
-                info!("sim-control from {from}: {note}");
+                // Every change is logged; refusals at most once per LOG_INTERVAL (a flood of
+                // bad requests must not become a flood of log lines).
+                if reply.changed {
+                    info!("sim-control from {from}: {note}");
+                } else if let Some(suppressed) = self.limits.allow("sim-control refusal") {
+                    info!("sim-control from {from}: {note} ({suppressed} similar suppressed)");
+                }
             }
             for m in &reply.messages {
                 let bytes = link::datagram(0, m);

@@ -9,6 +9,7 @@
 //! - [`gcs_link`]: one bound socket per ground-station peer.
 //! - [`command`], [`mission_protocol`], [`param_protocol`], [`offboard`]: the microservices (pure).
 //! - [`telemetry`]: one file per stream and the per-link rate table.
+//! - [`text_budget`]: the rate limit on STATUSTEXTs that answer ground-station traffic.
 //! - [`shell`]: the one task that owns the sockets and the vehicle.
 
 pub mod command;
@@ -19,6 +20,7 @@ pub mod param_protocol;
 pub mod plant_link;
 pub mod shell;
 pub mod telemetry;
+pub mod text_budget;
 pub mod wire;
 
 /// Fixtures for the microservices' unit tests.

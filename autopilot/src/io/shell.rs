@@ -10,6 +10,7 @@ use super::offboard::{self, Offboard};
 use super::param_protocol;
 use super::plant_link;
 use super::telemetry::{self, controller, heartbeat, Battery, Snapshot, STREAMS};
+use super::text_budget::{TextBudget, Verdict};
 use super::wire::{self, char_array, Encoder, Identity, Inbound, Unparsed};
 use crate::core::geo::GeoPoint;
 use crate::core::vehicle::{Note, Vehicle};
@@ -83,6 +84,7 @@ struct Shell {
     gcs_lost_reported: bool,
     telemetry_clock: TelemetryClock,
     last_hb_state: Option<(bool, u32)>,
+    text_budget: TextBudget,
 }
 
 /// The clock heartbeats run on: it advances by the larger of the wall-clock and the vehicle-time
@@ -190,6 +192,7 @@ pub async fn run(cfg: Config, shutdown: impl Future<Output = ()>) -> Result<(), 
         telemetry_clock: TelemetryClock::default(),
         gcs_lost_reported: false,
         last_hb_state: None,
+        text_budget: TextBudget::default(),
     };
     let mut tick = tokio::time::interval(Duration::from_millis(10));
     tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
@@ -294,6 +297,24 @@ impl Shell {
                 chunk_seq: i as u8,
             });
             self.broadcast(&m);
+        }
+    }
+
+    /// A STATUSTEXT that answers ground-station traffic (a refusal, an upload's result): within
+    /// the [`TextBudget`], so a storm of bad frames cannot turn into a storm of texts.
+    fn reply_text(&mut self, severity: u8, text: &str) {
+        match self.text_budget.admit(now_s(self.t0)) {
+            Verdict::Send { held_back } => {
+                if held_back > 0 {
+                    tracing::warn!("{held_back} STATUSTEXT replies suppressed (request flood)");
+                    self.text(
+                        4,
+                        &format!("{held_back} replies suppressed: too many bad requests"),
+                    );
+                }
+                self.text(severity, text);
+            }
+            Verdict::Drop => tracing::debug!(severity, "STATUSTEXT suppressed: {text}"),
         }
     }
 
@@ -456,7 +477,7 @@ impl Shell {
                         (peer.sysid, peer.compid),
                     );
                     self.links[link].send_raw(&f);
-                    self.text(
+                    self.reply_text(
                         4,
                         &format!(
                             "command {command} not supported (or a parameter has no valid value)"
@@ -506,7 +527,7 @@ impl Shell {
                 );
                 self.links[link].send_raw(&f);
                 if let Some((s, t)) = r.text {
-                    self.text(s, &t);
+                    self.reply_text(s, &t);
                 }
             }
             m if offboard::is_setpoint(m) => {
@@ -557,7 +578,7 @@ impl Shell {
                     for o in outs {
                         match o {
                             param_protocol::Out::Reply(m) => self.links[link].send(&m),
-                            param_protocol::Out::Text(s, t) => self.text(s, &t),
+                            param_protocol::Out::Text(s, t) => self.reply_text(s, &t),
                             param_protocol::Out::Changed => self.save_params(),
                         }
                     }
@@ -581,7 +602,7 @@ impl Shell {
         for o in outs {
             match o {
                 mission_protocol::Out::Send(p, m) => self.links[p.link].send(&m),
-                mission_protocol::Out::Text(s, t) => self.text(s, &t),
+                mission_protocol::Out::Text(s, t) => self.reply_text(s, &t),
             }
         }
     }
@@ -599,7 +620,7 @@ impl Shell {
         let r = command::handle(&mut self.v, &mut self.links[link].rates, now, c);
         self.ack(link, peer, c.command, r.result);
         if let Some((s, t)) = &r.text {
-            self.text(*s, t);
+            self.reply_text(*s, t);
         }
         let snap = self.snapshot();
         for f in r.follow {
