@@ -164,11 +164,21 @@ pub fn parse_wpl(text: &str) -> Result<Vec<MissionItem>, MissionFileError> {
         if num(0)? == 0.0 {
             continue; // home
         }
-        let frame = num(2)? as u8;
+        // Frame and command are whole numbers in their wire range (as the .plan reader checks),
+        // never a saturating cast of whatever was written.
+        let whole = |k: usize, max: f64, what: &str| -> Result<f64, MissionFileError> {
+            let v = num(k)?;
+            if v.fract() == 0.0 && (0.0..=max).contains(&v) {
+                Ok(v)
+            } else {
+                Err(fmt_err(format!("line {}: bad {what} {:?}", n + 2, f[k])))
+            }
+        };
+        let frame = whole(2, u8::MAX as f64, "frame")? as u8;
         let global = frame != FRAME_MISSION;
         out.push(MissionItem {
             frame,
-            command: num(3)? as u16,
+            command: whole(3, u16::MAX as f64, "command")? as u16,
             autocontinue: num(11)? != 0.0,
             params: [
                 num(4)? as f32,
