@@ -12,6 +12,7 @@ use super::plant_link;
 use super::signing::{self, Signing, Verdict};
 use super::signing_key_file;
 use super::telemetry::{self, controller, heartbeat, Battery, Snapshot, STREAMS};
+use super::text_budget::{TextBudget, Verdict as TextVerdict};
 use super::wire::{self, char_array, Encoder, Identity, Inbound, Signer, Unparsed};
 use crate::core::geo::GeoPoint;
 use crate::core::vehicle::{Note, Vehicle};
@@ -90,6 +91,7 @@ struct Shell {
     gcs_lost_reported: bool,
     telemetry_clock: TelemetryClock,
     last_hb_state: Option<(bool, u32)>,
+    text_budget: TextBudget,
 }
 
 /// The clock heartbeats run on: it advances by the larger of the wall-clock and the vehicle-time
@@ -210,6 +212,7 @@ pub async fn run(cfg: Config, shutdown: impl Future<Output = ()>) -> Result<(), 
         telemetry_clock: TelemetryClock::default(),
         gcs_lost_reported: false,
         last_hb_state: None,
+        text_budget: TextBudget::default(),
     };
     sh.sync_signing_clock();
     sh.update_signers();
@@ -321,7 +324,7 @@ impl Shell {
     fn on_setup_signing(&mut self, m: &SETUP_SIGNING_DATA, signed: bool) {
         // A key is set for one named vehicle, never by broadcast (target system 0).
         if m.target_system != self.id.sysid {
-            return self.text(
+            return self.reply_text(
                 4,
                 "SETUP_SIGNING refused: target_system must be this vehicle",
             );
@@ -332,7 +335,7 @@ impl Shell {
                 .plan_setup(m.secret_key, m.initial_timestamp, signed, self.v.armed())
             {
                 Ok(s) => s,
-                Err(e) => return self.text(4, &e.to_string()),
+                Err(e) => return self.reply_text(4, &e.to_string()),
             };
         if let Some(f) = &self.signing_file {
             let ticks = self.signing.now_ticks().max(setup.initial_timestamp);
@@ -385,6 +388,24 @@ impl Shell {
                 chunk_seq: i as u8,
             });
             self.broadcast(&m);
+        }
+    }
+
+    /// A STATUSTEXT that answers ground-station traffic (a refusal, an upload's result): within
+    /// the [`TextBudget`], so a storm of bad frames cannot turn into a storm of texts.
+    fn reply_text(&mut self, severity: u8, text: &str) {
+        match self.text_budget.admit(now_s(self.t0)) {
+            TextVerdict::Send { held_back } => {
+                if held_back > 0 {
+                    tracing::warn!("{held_back} STATUSTEXT replies suppressed (request flood)");
+                    self.text(
+                        4,
+                        &format!("{held_back} replies suppressed: too many bad requests"),
+                    );
+                }
+                self.text(severity, text);
+            }
+            TextVerdict::Drop => tracing::debug!(severity, "STATUSTEXT suppressed: {text}"),
         }
     }
 
@@ -617,7 +638,7 @@ impl Shell {
                 );
                 self.links[link].send_raw(&f);
                 if let Some((s, t)) = r.text {
-                    self.text(s, &t);
+                    self.reply_text(s, &t);
                 }
             }
             m if offboard::is_setpoint(m) => {
@@ -699,7 +720,7 @@ impl Shell {
                     (peer.sysid, peer.compid),
                 );
                 self.links[link].send_raw(&f);
-                self.text(
+                self.reply_text(
                     4,
                     &format!("command {command} not supported (or a parameter has no valid value)"),
                 );
@@ -729,7 +750,7 @@ impl Shell {
         for o in outs {
             match o {
                 param_protocol::Out::Reply(m) => self.links[link].send(&m),
-                param_protocol::Out::Text(s, t) => self.text(s, &t),
+                param_protocol::Out::Text(s, t) => self.reply_text(s, &t),
                 param_protocol::Out::Changed => self.save_params(),
             }
         }
@@ -751,7 +772,7 @@ impl Shell {
                     );
                     self.links[p.link].send_raw(&f);
                 }
-                mission_protocol::Out::Text(s, t) => self.text(s, &t),
+                mission_protocol::Out::Text(s, t) => self.reply_text(s, &t),
             }
         }
     }
@@ -769,7 +790,7 @@ impl Shell {
         let r = command::handle(&mut self.v, &mut self.links[link].rates, now, c);
         self.ack(link, peer, c.command, r.result);
         if let Some((s, t)) = &r.text {
-            self.text(*s, t);
+            self.reply_text(*s, t);
         }
         let snap = self.snapshot();
         for f in r.follow {
