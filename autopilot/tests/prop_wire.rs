@@ -68,6 +68,11 @@ fn a_crc_valid_frame_of_any_id_comes_out_once() {
                 Ok(m) => assert_eq!(m.message_id(), id),
                 Err(Unparsed::Other { msg_id }) => assert_eq!(*msg_id, id),
                 Err(Unparsed::Command { .. }) => assert!(id == 75 || id == 76),
+                // PARAM_SET (23) with an unknown param_type.
+                Err(Unparsed::ParamSet { .. }) => assert_eq!(id, 23),
+                // MISSION_ITEM / MISSION_ITEM_INT with an unknown frame, command or type.
+                Err(Unparsed::MissionItem { .. }) => assert!(id == 39 || id == 73),
+                Err(Unparsed::Mission { msg_id, .. }) => assert_eq!(*msg_id, id),
             }
             let e = g.of_kind(Kind::ExtremePayload);
             assert!(parse_datagram(&e).len() <= 1);

@@ -566,7 +566,7 @@ impl Vehicle {
                 yaw_rad: x[ix::YAW],
             });
             self.planner = Some(Planner::at_rest(inp.pos_enu_m, x[ix::YAW]));
-            if let Some(c) = self.cascade.as_mut() {
+            if let Some(c) = self.ctl.flying_mut() {
                 c.rearm(&x);
             }
             self.last_control_s = None;
