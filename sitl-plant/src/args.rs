@@ -68,16 +68,25 @@ pub struct Args {
     /// Seed of the noise generator (ChaCha8): same seed, same run.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Advance on the wall clock (times --speed) instead of in lockstep with the autopilot.
+    /// Pace lockstep by the wall clock (times --speed): a period starts when its state was
+    /// answered AND the wall clock allows it, so an autopilot that cannot keep up slows the
+    /// simulation instead of falling behind it.
     #[arg(long)]
     pub realtime: bool,
     /// Real-time speed factor (2 = twice as fast as the wall clock); only with --realtime.
     #[arg(long, default_value_t = 1.0)]
     pub speed: f64,
-    /// Real time only: wall-clock seconds to keep the last input when the autopilot goes silent,
-    /// after which the rotors are cut (and the plant says so).
+    /// Real time only: wall-clock seconds without a valid input after which the autopilot counts
+    /// as dead: the rotors are cut (and the plant says so) and the plant free-runs until it answers.
     #[arg(long, default_value_t = 1.0)]
     pub hold_timeout_s: f64,
+    /// Start paused: hold state 0 (re-sent, answered, not advanced) until SIM_PAUSE = 0 arrives
+    /// on the sim-control port; commands given meanwhile take effect at a known vehicle time.
+    #[arg(long)]
+    pub paused: bool,
+    /// Wall-clock ms after which an unanswered state is sent again.
+    #[arg(long, default_value_t = 100)]
+    pub resend_ms: u32,
     /// Write the truth log (CSV, one row per period) to this file.
     #[arg(long)]
     pub truth_log: Option<PathBuf>,
@@ -138,6 +147,9 @@ impl Args {
         }
         if self.step_ms == 0 {
             return Err("--step-ms must be at least 1".into());
+        }
+        if self.resend_ms == 0 {
+            return Err("--resend-ms must be at least 1".into());
         }
         if !positive(self.speed) {
             return Err(format!("--speed must be positive, got {}", self.speed));

@@ -5,7 +5,7 @@
 use crate::noise::NoiseStd;
 use mavlink::dialects::common::{
     MavEstimatorType, MavFrame, MavMessage, MavSeverity, HIL_ACTUATOR_CONTROLS_DATA,
-    HIL_STATE_QUATERNION_DATA, ODOMETRY_DATA, STATUSTEXT_DATA,
+    HIL_STATE_QUATERNION_DATA, NAMED_VALUE_FLOAT_DATA, ODOMETRY_DATA, STATUSTEXT_DATA,
 };
 use mavlink::{MavHeader, MavlinkReader};
 use nalgebra::Vector3;
@@ -13,6 +13,7 @@ use quad_model::frames::{flu_to_frd, rotation_enu_flu, NedFrdState};
 use quad_model::geo::GeoPoint;
 use quad_model::{ix, Input4, Params, State12};
 use std::fmt;
+use std::net::SocketAddr;
 
 /// The plant's MAVLink system id (a simulator, not a vehicle; distinct from every autopilot's 1+K).
 pub const PLANT_SYSTEM_ID: u32 = 200;
@@ -136,6 +137,16 @@ pub fn statustext(severity: MavSeverity, text: &str) -> MavMessage {
     })
 }
 
+/// A NAMED_VALUE_FLOAT (name cut to the 10-byte field) at simulated `time_boot_ms`.
+pub fn named_value_float(time_boot_ms: u32, name: &str, value: f32) -> MavMessage {
+    let cut: String = name.chars().take(10).collect();
+    MavMessage::NAMED_VALUE_FLOAT(NAMED_VALUE_FLOAT_DATA {
+        time_boot_ms,
+        value,
+        name: cut.as_str().into(),
+    })
+}
+
 /// Every CRC-valid MAVLink 1 or 2 message of the common dialect in one datagram, and how many
 /// frames in it failed to decode (wrong dialect, bad payload).
 pub fn parse_datagram(bytes: &[u8]) -> (Vec<(MavHeader, MavMessage)>, usize) {
@@ -182,6 +193,18 @@ pub enum Rejection {
         /// The echoed time.
         time_usec: u64,
     },
+    /// Answers a state the plant has not sent yet.
+    Future {
+        /// The echoed time.
+        time_usec: u64,
+        /// The current state's time.
+        current: u64,
+    },
+    /// From another address than the autopilot the link is locked to (dropped and counted).
+    ForeignAddress {
+        /// Where it came from.
+        from: SocketAddr,
+    },
 }
 
 impl Rejection {
@@ -193,6 +216,8 @@ impl Rejection {
             Rejection::OutOfRange { .. } => "out-of-range",
             Rejection::UnexpectedSource { .. } => "unexpected-source",
             Rejection::Stale { .. } => "stale",
+            Rejection::Future { .. } => "future",
+            Rejection::ForeignAddress { .. } => "foreign",
         }
     }
 }
@@ -218,6 +243,13 @@ impl fmt::Display for Rejection {
                     "actuator message for an older state (t = {time_usec} us)"
                 )
             }
+            Rejection::Future { time_usec, current } => write!(
+                f,
+                "actuator message for t = {time_usec} us, state is {current} us"
+            ),
+            Rejection::ForeignAddress { from } => {
+                write!(f, "frame from {from}, not the autopilot's address")
+            }
         }
     }
 }
@@ -239,27 +271,34 @@ pub fn rotor_inputs(p: &Params, msg: &HIL_ACTUATOR_CONTROLS_DATA) -> Result<Inpu
     Ok(u)
 }
 
-/// What the link has learned about its autopilot.
+/// What the link has learned about its autopilot: its address and system id, both locked by the
+/// first frame an autopilot sends.
 #[derive(Clone, Debug, Default)]
 pub struct Peer {
-    system_id: Option<u32>,
+    locked: Option<(u32, SocketAddr)>,
 }
 
 impl Peer {
     /// The autopilot's system id, once it has spoken.
     pub fn system_id(&self) -> Option<u32> {
-        self.system_id
+        self.locked.map(|(s, _)| s)
     }
 
-    /// Accept a message from `system_id`: the first sender locks the link to its system.
-    pub fn admit(&mut self, system_id: u32) -> Result<(), Rejection> {
-        match self.system_id {
+    /// The autopilot's address, once it has spoken.
+    pub fn addr(&self) -> Option<SocketAddr> {
+        self.locked.map(|(_, a)| a)
+    }
+
+    /// Accept a message from `system_id` at `from`: the first sender locks the link to both.
+    pub fn admit(&mut self, system_id: u32, from: SocketAddr) -> Result<(), Rejection> {
+        match self.locked {
             None => {
-                self.system_id = Some(system_id);
+                self.locked = Some((system_id, from));
                 Ok(())
             }
-            Some(expected) if expected == system_id => Ok(()),
-            Some(expected) => Err(Rejection::UnexpectedSource {
+            Some((_, addr)) if addr != from => Err(Rejection::ForeignAddress { from }),
+            Some((expected, _)) if expected == system_id => Ok(()),
+            Some((expected, _)) => Err(Rejection::UnexpectedSource {
                 system_id,
                 expected,
             }),
@@ -304,14 +343,21 @@ mod tests {
     }
 
     #[test]
-    fn link_locks_to_the_first_system() {
+    fn link_locks_to_the_first_system_and_address() {
         let mut peer = Peer::default();
-        assert_eq!(peer.admit(1), Ok(()));
-        assert_eq!(peer.admit(1), Ok(()));
+        let (a, b): (SocketAddr, SocketAddr) = (
+            "127.0.0.1:5000".parse().unwrap(),
+            "127.0.0.1:5001".parse().unwrap(),
+        );
+        assert_eq!(peer.admit(1, a), Ok(()));
+        assert_eq!(peer.admit(1, a), Ok(()));
         assert!(matches!(
-            peer.admit(255),
+            peer.admit(255, a),
             Err(Rejection::UnexpectedSource { system_id: 255, .. })
         ));
+        // Another port sending as the autopilot's own system is still someone else.
+        assert_eq!(peer.admit(1, b), Err(Rejection::ForeignAddress { from: b }));
+        assert_eq!(peer.addr(), Some(a));
     }
 
     #[test]

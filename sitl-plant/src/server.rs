@@ -15,12 +15,17 @@ use tokio::net::UdpSocket;
 use tokio::time::{interval, MissedTickBehavior};
 use tracing::{debug, info, warn};
 
-/// Lockstep: wall time after which an unanswered state is sent again.
-const RESEND_PERIOD: Duration = Duration::from_millis(100);
 /// At most one log line (and STATUSTEXT) per rejection kind per this interval.
 const LOG_INTERVAL: Duration = Duration::from_secs(1);
-/// Real time: never integrate more than this many periods in one wake-up (after a stall).
+/// Real time: never integrate more than this many free-running periods in one wake-up.
 const MAX_CATCH_UP_PERIODS: u64 = 100;
+/// Real time: how far (in periods) the simulation may lag the wall clock before the lag is
+/// forgiven instead of caught up in a burst.
+const MAX_LAG_PERIODS: f64 = 10.0;
+/// The real-time factor goes to the autopilot this often (NAMED_VALUE_FLOAT `SIM_RTF`)...
+const RTF_INTERVAL: Duration = Duration::from_secs(1);
+/// ... and onto the console every this many intervals.
+const RTF_CONSOLE_EVERY: u32 = 5;
 
 /// One log line per kind per [`LOG_INTERVAL`], with a count of what was suppressed.
 #[derive(Default)]
@@ -61,7 +66,13 @@ struct Shell {
     seq: u8,
     limits: RateLimit,
     last_input_wall: Option<Instant>,
-    rotors_cut: bool,
+    /// Last wall time the locked autopilot sent anything (frees the link for a successor).
+    last_peer_wall: Option<Instant>,
+    paused: bool,
+    /// Real time: the wall time the next period may start.
+    next_due: Option<Instant>,
+    /// Real-time-factor window: wall time and simulated µs at its start, intervals so far.
+    rtf_window: (Instant, u64, u32),
 }
 
 impl Shell {
@@ -89,15 +100,30 @@ impl Shell {
             debug!("link: {r}");
             return;
         }
-        if let Some(suppressed) = self.limits.allow(r.kind()) {
-            warn!("link: rejected {r} from {from} (keeping the last valid input; {suppressed} similar suppressed)");
-            let text = format!("plant: rejected {r}");
-            self.send(
-                from,
-                &link::statustext(MavSeverity::MAV_SEVERITY_WARNING, &text),
-            )
-            .await;
+        let Some(suppressed) = self.limits.allow(r.kind()) else {
+            return;
+        };
+        if let Rejection::ForeignAddress { .. } = r {
+            // Not a word to the stranger; the autopilot hears how many were dropped.
+            let n = self.sim.foreign_frames();
+            warn!("link: dropped {r} ({n} foreign frames so far)");
+            if let Some(to) = self.reply_to {
+                let text = format!("plant: {n} foreign frames dropped, last {from}");
+                self.send(
+                    to,
+                    &link::statustext(MavSeverity::MAV_SEVERITY_WARNING, &text),
+                )
+                .await;
+            }
+            return;
         }
+        warn!("link: rejected {r} from {from} (keeping the last valid input; {suppressed} similar suppressed)");
+        let text = format!("plant: rejected {r}");
+        self.send(
+            from,
+            &link::statustext(MavSeverity::MAV_SEVERITY_WARNING, &text),
+        )
+        .await;
     }
 
     fn log_row(&mut self) -> Result<(), PlantError> {
@@ -140,20 +166,19 @@ impl Shell {
             self.reject(from, &Rejection::Unparseable).await;
             return Ok(false);
         }
+        self.free_link_if_peer_dead(from);
         for (header, msg) in msgs {
-            match self.sim.on_link_message(&header, &msg) {
+            let was_free_running = self.sim.free_running();
+            let event = self.sim.on_link_message(&header, &msg, from);
+            if !matches!(event, LinkEvent::Rejected(_)) && self.sim.peer_addr() == Some(from) {
+                self.last_peer_wall = Some(Instant::now());
+            }
+            match event {
                 LinkEvent::Rejected(r) => self.reject(from, &r).await,
-                LinkEvent::Ignored => {
-                    if self.reply_to.is_some()
-                        && self.sim.peer_system_id() == Some(header.system_id)
-                    {
-                        self.reply_to = Some(from);
-                    }
-                }
+                LinkEvent::Ignored => {}
                 LinkEvent::Contact => {
-                    let first = self.reply_to.is_none();
-                    self.reply_to = Some(from);
-                    if first {
+                    if self.reply_to.is_none() {
+                        self.reply_to = Some(from);
                         info!("autopilot (system {}) at {from}", header.system_id);
                         self.send_state().await;
                     }
@@ -161,18 +186,68 @@ impl Shell {
                 LinkEvent::Input => {
                     self.reply_to = Some(from);
                     self.last_input_wall = Some(Instant::now());
-                    if self.rotors_cut {
-                        self.rotors_cut = false;
-                        info!("autopilot inputs resumed");
+                    if was_free_running {
+                        info!("autopilot inputs resumed: lockstep again");
                     }
-                    if !self.args.realtime && self.sim.answered() {
-                        if self.advance()? {
-                            self.send_state().await;
-                            return Ok(true);
-                        }
-                        self.send_state().await;
+                    if self.try_advance().await? {
+                        return Ok(true);
                     }
                 }
+            }
+        }
+        Ok(false)
+    }
+
+    /// A frame from a new address while the locked autopilot has been silent for longer than the
+    /// hold timeout: that autopilot is dead (or restarted on another port); free the link.
+    fn free_link_if_peer_dead(&mut self, from: SocketAddr) {
+        let Some(addr) = self.sim.peer_addr() else {
+            return;
+        };
+        let silent = self
+            .last_peer_wall
+            .map_or(0.0, |t| t.elapsed().as_secs_f64());
+        if addr != from && silent > self.args.hold_timeout_s {
+            warn!("autopilot at {addr} silent {silent:.1} s: link free for a new autopilot");
+            self.sim.unlock_peer();
+            self.reply_to = None;
+        }
+    }
+
+    /// Whether the wall clock lets the next period start (lockstep: always).
+    fn pace_allows(&self) -> bool {
+        self.next_due.is_none_or(|t| Instant::now() >= t)
+    }
+
+    /// Real time: the wall time of the period after this one; a lag beyond [`MAX_LAG_PERIODS`]
+    /// is forgiven (the simulation slowed down), not caught up.
+    fn schedule_next(&mut self) {
+        if let Some(due) = self.next_due {
+            let period =
+                Duration::from_secs_f64(f64::from(self.args.step_ms) * 1e-3 / self.args.speed);
+            let now = Instant::now();
+            let floor = now
+                .checked_sub(period.mul_f64(MAX_LAG_PERIODS))
+                .unwrap_or(now);
+            self.next_due = Some((due + period).max(floor));
+        }
+    }
+
+    /// Advance over every period that may start now (answered, or free-running; not paused; the
+    /// wall clock allows); `Ok(true)` when the run is over.
+    async fn try_advance(&mut self) -> Result<bool, PlantError> {
+        let mut n = 0;
+        while !self.paused
+            && (self.sim.answered() || self.sim.free_running())
+            && self.pace_allows()
+            && n < MAX_CATCH_UP_PERIODS
+        {
+            n += 1;
+            let done = self.advance()?;
+            self.schedule_next();
+            self.send_state().await;
+            if done {
+                return Ok(true);
             }
         }
         Ok(false)
@@ -181,13 +256,20 @@ impl Shell {
     async fn on_ctl_datagram(&mut self, bytes: &[u8], from: SocketAddr) {
         let (msgs, _bad) = parse_datagram(bytes);
         for (_, msg) in msgs {
-            let mut d = self.sim.next_disturbances();
-            let reply = sim_control::handle(&msg, &mut d);
+            let mut settings = sim_control::Settings {
+                disturbances: self.sim.next_disturbances(),
+                paused: self.paused,
+            };
+            let reply = sim_control::handle(&msg, &mut settings);
             if reply.changed {
-                self.sim.set_next_disturbances(d);
+                self.sim.set_next_disturbances(settings.disturbances);
+                self.set_paused(settings.paused);
             }
             if let Some(note) = &reply.note {
-                info!("sim-control from {from}: {note}");
+                info!(
+                    "sim-control from {from} at t = {:.3} s: {note}",
+                    self.sim.time_us() as f64 * 1e-6
+                );
             }
             for m in &reply.messages {
                 let bytes = link::datagram(0, m);
@@ -198,12 +280,26 @@ impl Shell {
         }
     }
 
-    /// Real time: integrate up to the wall clock; `Ok(true)` when the run is over.
-    async fn on_realtime_tick(&mut self, started: Instant) -> Result<bool, PlantError> {
+    fn set_paused(&mut self, paused: bool) {
+        if paused != self.paused {
+            self.paused = paused;
+            info!(
+                "{} at t = {:.3} s",
+                if paused { "paused" } else { "resumed" },
+                self.sim.time_us() as f64 * 1e-6
+            );
+            if self.next_due.is_some() {
+                self.next_due = Some(Instant::now());
+            }
+        }
+    }
+
+    /// Real time: a dead autopilot (no valid input for the hold timeout) gets its rotors cut and
+    /// the plant free-runs; then advance whatever the wall clock allows. `Ok(true)` at the end.
+    async fn on_realtime_tick(&mut self) -> Result<bool, PlantError> {
         if let Some(last) = self.last_input_wall {
             let silent = last.elapsed().as_secs_f64();
-            if !self.rotors_cut && silent > self.args.hold_timeout_s {
-                self.rotors_cut = true;
+            if !self.sim.free_running() && !self.paused && silent > self.args.hold_timeout_s {
                 self.sim.cut_rotors();
                 let text = format!("plant: autopilot silent {silent:.1} s, rotors cut");
                 warn!("{text}");
@@ -216,20 +312,27 @@ impl Shell {
                 }
             }
         }
-        let period_s = f64::from(self.args.step_ms) * 1e-3;
-        let target = (started.elapsed().as_secs_f64() * self.args.speed / period_s) as u64;
-        let mut n = 0;
-        while self.sim.time_us() < target * u64::from(self.args.step_ms) * 1000
-            && n < MAX_CATCH_UP_PERIODS
-        {
-            n += 1;
-            let done = self.advance()?;
-            self.send_state().await;
-            if done {
-                return Ok(true);
-            }
+        self.try_advance().await
+    }
+
+    /// The real-time factor of the last interval: to the autopilot, and now and then the console.
+    async fn report_rtf(&mut self) {
+        let (since, t0_us, count) = self.rtf_window;
+        let wall = since.elapsed().as_secs_f64();
+        let t_us = self.sim.time_us();
+        let rtf = (t_us - t0_us) as f64 * 1e-6 / wall.max(1e-9);
+        self.rtf_window = (Instant::now(), t_us, count.wrapping_add(1));
+        if count % RTF_CONSOLE_EVERY == 0 {
+            let mode = if self.paused { ", paused" } else { "" };
+            info!(
+                "t = {:.1} s, real-time factor {rtf:.2}{mode}",
+                t_us as f64 * 1e-6
+            );
         }
-        Ok(false)
+        if let Some(to) = self.reply_to {
+            let m = link::named_value_float((t_us / 1000) as u32, "SIM_RTF", rtf as f32);
+            self.send(to, &m).await;
+        }
     }
 
     fn finish(&mut self) -> Result<(), PlantError> {
@@ -266,7 +369,7 @@ pub async fn run(args: Args, shutdown: impl Future<Output = ()>) -> Result<(), P
         None => None,
     };
     let mode = if args.realtime {
-        format!("real time x{}", args.speed)
+        format!("lockstep paced at real time x{}", args.speed)
     } else {
         "lockstep".to_string()
     };
@@ -274,6 +377,7 @@ pub async fn run(args: Args, shutdown: impl Future<Output = ()>) -> Result<(), P
         "plant {mode}, period {} ms, RK4 at {} Hz",
         args.step_ms, args.rate_hz
     );
+    let args_paused = args.paused;
     let mut shell = Shell {
         link,
         ctl,
@@ -284,7 +388,10 @@ pub async fn run(args: Args, shutdown: impl Future<Output = ()>) -> Result<(), P
         seq: 0,
         limits: RateLimit::default(),
         last_input_wall: None,
-        rotors_cut: false,
+        last_peer_wall: None,
+        paused: args_paused,
+        next_due: None,
+        rtf_window: (Instant::now(), 0, 0),
     };
     let result = event_loop(&mut shell, shutdown).await;
     let flushed = shell.finish();
@@ -298,14 +405,15 @@ async fn event_loop(
     tokio::pin!(shutdown);
     let mut link_buf = vec![0u8; 65_536];
     let mut ctl_buf = vec![0u8; 65_536];
-    let mut resend = interval(RESEND_PERIOD);
+    let mut resend = interval(Duration::from_millis(u64::from(shell.args.resend_ms)));
     resend.set_missed_tick_behavior(MissedTickBehavior::Delay);
     let rt_period = Duration::from_secs_f64(
         (f64::from(shell.args.step_ms) * 1e-3 / shell.args.speed).max(1e-3),
     );
     let mut rt_tick = interval(rt_period);
     rt_tick.set_missed_tick_behavior(MissedTickBehavior::Delay);
-    let mut rt_started: Option<Instant> = None;
+    let mut rtf_tick = interval(RTF_INTERVAL);
+    rtf_tick.set_missed_tick_behavior(MissedTickBehavior::Delay);
     let realtime = shell.args.realtime;
     if shell.args.duration_s.is_some_and(|d| d <= 0.0) {
         return Ok(());
@@ -321,15 +429,16 @@ async fn event_loop(
                 Ok((n, from)) => {
                     let bytes = link_buf[..n].to_vec();
                     let sent_before = shell.sim.time_us();
+                    if realtime && shell.next_due.is_none() && shell.sim.peer_addr().is_none() {
+                        // The pace starts with the first contact.
+                        shell.next_due = Some(Instant::now());
+                    }
                     if shell.on_link_datagram(&bytes, from).await? {
                         info!("duration reached at t = {:.3} s", shell.sim.plant().time_s());
                         return Ok(());
                     }
                     if shell.sim.time_us() != sent_before {
                         resend.reset();
-                    }
-                    if realtime && rt_started.is_none() && shell.reply_to.is_some() {
-                        rt_started = Some(Instant::now());
                     }
                 }
                 // e.g. ECONNREFUSED after the autopilot's port went away: keep serving.
@@ -339,21 +448,26 @@ async fn event_loop(
                 Ok((n, from)) => {
                     let bytes = ctl_buf[..n].to_vec();
                     shell.on_ctl_datagram(&bytes, from).await;
-                }
-                Err(e) => debug!("sim-control recv: {e}"),
-            },
-            _ = resend.tick(), if !realtime => {
-                if shell.reply_to.is_some() {
-                    shell.send_state().await;
-                }
-            }
-            _ = rt_tick.tick(), if realtime && rt_started.is_some() => {
-                if let Some(started) = rt_started {
-                    if shell.on_realtime_tick(started).await? {
+                    // A resume may let the answered state advance at once.
+                    if shell.try_advance().await? {
+                        info!("duration reached at t = {:.3} s", shell.sim.plant().time_s());
                         return Ok(());
                     }
                 }
+                Err(e) => debug!("sim-control recv: {e}"),
+            },
+            _ = resend.tick() => {
+                if shell.reply_to.is_some() && !shell.sim.free_running() {
+                    shell.send_state().await;
+                }
             }
+            _ = rt_tick.tick(), if realtime && shell.next_due.is_some() => {
+                if shell.on_realtime_tick().await? {
+                    info!("duration reached at t = {:.3} s", shell.sim.plant().time_s());
+                    return Ok(());
+                }
+            }
+            _ = rtf_tick.tick() => shell.report_rtf().await,
         }
     }
 }

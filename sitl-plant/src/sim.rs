@@ -11,6 +11,7 @@ use crate::Args;
 use mavlink::dialects::common::MavMessage;
 use mavlink::MavHeader;
 use quad_model::{Input4, Params};
+use std::net::SocketAddr;
 
 /// What one inbound link message meant.
 #[derive(Clone, Debug, PartialEq)]
@@ -37,7 +38,8 @@ pub struct Sim {
     peer: Peer,
     answered: bool,
     state_sent: bool,
-    lockstep: bool,
+    free_running: bool,
+    foreign_frames: u64,
 }
 
 impl Sim {
@@ -57,7 +59,8 @@ impl Sim {
             peer: Peer::default(),
             answered: false,
             state_sent: false,
-            lockstep: !args.realtime,
+            free_running: false,
+            foreign_frames: 0,
         }
     }
 
@@ -97,6 +100,26 @@ impl Sim {
         self.peer.system_id()
     }
 
+    /// The address the link is locked to, once an autopilot has spoken.
+    pub fn peer_addr(&self) -> Option<SocketAddr> {
+        self.peer.addr()
+    }
+
+    /// Free the link for a new autopilot (the shell decides: the locked one went silent).
+    pub fn unlock_peer(&mut self) {
+        self.peer = Peer::default();
+    }
+
+    /// Frames dropped so far because they came from another address than the autopilot's.
+    pub fn foreign_frames(&self) -> u64 {
+        self.foreign_frames
+    }
+
+    /// Rotors cut after a silent autopilot: the plant advances without answers until one comes.
+    pub fn free_running(&self) -> bool {
+        self.free_running
+    }
+
     /// Whether the current state has been answered (lockstep: time to advance).
     pub fn answered(&self) -> bool {
         self.answered
@@ -117,13 +140,19 @@ impl Sim {
         self.pending = Some(d);
     }
 
-    /// Cut the rotors (real time, silent autopilot).
+    /// Cut the rotors and free-run (real time, silent autopilot).
     pub fn cut_rotors(&mut self) {
         self.u = Input4::zeros();
+        self.free_running = true;
     }
 
-    /// Interpret one decoded link message.
-    pub fn on_link_message(&mut self, header: &MavHeader, msg: &MavMessage) -> LinkEvent {
+    /// Interpret one decoded link message from `from`.
+    pub fn on_link_message(
+        &mut self,
+        header: &MavHeader,
+        msg: &MavMessage,
+        from: SocketAddr,
+    ) -> LinkEvent {
         // Only what an autopilot sends may lock the link to a system: a stray frame of another
         // kind (a random datagram passes the CRC now and then) must not capture it.
         let from_autopilot = matches!(
@@ -133,27 +162,38 @@ impl Sim {
         if self.peer.system_id().is_none() && !from_autopilot {
             return LinkEvent::Ignored;
         }
-        if let Err(r) = self.peer.admit(header.system_id) {
+        if let Err(r) = self.peer.admit(header.system_id, from) {
+            if matches!(r, Rejection::ForeignAddress { .. }) {
+                self.foreign_frames += 1;
+            }
             return LinkEvent::Rejected(r);
         }
         match msg {
             MavMessage::HEARTBEAT(_) => LinkEvent::Contact,
             MavMessage::HIL_ACTUATOR_CONTROLS(a) => {
-                if self.lockstep {
-                    if !self.state_sent {
-                        return LinkEvent::Contact;
-                    }
-                    // Echoes of earlier states are duplicates answering a re-send.
-                    if a.time_usec < self.time_us() {
-                        return LinkEvent::Rejected(Rejection::Stale {
-                            time_usec: a.time_usec,
-                        });
-                    }
+                if !self.state_sent {
+                    return LinkEvent::Contact;
+                }
+                let t_k = self.time_us();
+                // Lockstep: exactly the current state is answered; an earlier time is a duplicate
+                // (an answer to a re-send, or reordered). Free-running, any state sent so far
+                // will do: the autopilot is back.
+                if a.time_usec > t_k {
+                    return LinkEvent::Rejected(Rejection::Future {
+                        time_usec: a.time_usec,
+                        current: t_k,
+                    });
+                }
+                if a.time_usec < t_k && !self.free_running {
+                    return LinkEvent::Rejected(Rejection::Stale {
+                        time_usec: a.time_usec,
+                    });
                 }
                 match rotor_inputs(self.plant.params(), a) {
                     Ok(u) => {
                         self.u = u;
                         self.answered = true;
+                        self.free_running = false;
                         LinkEvent::Input
                     }
                     Err(r) => LinkEvent::Rejected(r),
@@ -187,6 +227,12 @@ mod tests {
     use super::*;
     use mavlink::dialects::common::{HEARTBEAT_DATA, HIL_ACTUATOR_CONTROLS_DATA};
 
+    const AP: &str = "127.0.0.1:5000";
+
+    fn ap() -> SocketAddr {
+        AP.parse().unwrap()
+    }
+
     fn header(system_id: u32) -> MavHeader {
         MavHeader {
             system_id,
@@ -208,15 +254,18 @@ mod tests {
     fn lockstep_answers_only_the_current_state_and_keeps_the_last_valid_input() {
         let mut sim = Sim::new(&Args::defaults());
         let hb = MavMessage::HEARTBEAT(HEARTBEAT_DATA::default());
-        assert_eq!(sim.on_link_message(&header(1), &hb), LinkEvent::Contact);
+        assert_eq!(
+            sim.on_link_message(&header(1), &hb, ap()),
+            LinkEvent::Contact
+        );
         // Nothing was sent yet: an input cannot answer a state the autopilot has not seen.
         assert_eq!(
-            sim.on_link_message(&header(1), &actuators(0, 0.9)),
+            sim.on_link_message(&header(1), &actuators(0, 0.9), ap()),
             LinkEvent::Contact
         );
         sim.mark_sent();
         assert_eq!(
-            sim.on_link_message(&header(1), &actuators(0, 0.9)),
+            sim.on_link_message(&header(1), &actuators(0, 0.9), ap()),
             LinkEvent::Input
         );
         assert!(sim.answered());
@@ -226,15 +275,15 @@ mod tests {
         assert!(!sim.answered());
         // The duplicate answer to state 0 must not advance state 1.
         assert!(matches!(
-            sim.on_link_message(&header(1), &actuators(0, 0.9)),
+            sim.on_link_message(&header(1), &actuators(0, 0.9), ap()),
             LinkEvent::Rejected(Rejection::Stale { .. })
         ));
         assert!(matches!(
-            sim.on_link_message(&header(1), &actuators(10_000, f32::NAN)),
+            sim.on_link_message(&header(1), &actuators(10_000, f32::NAN), ap()),
             LinkEvent::Rejected(Rejection::NotFinite { .. })
         ));
         assert!(matches!(
-            sim.on_link_message(&header(7), &actuators(10_000, 0.1)),
+            sim.on_link_message(&header(7), &actuators(10_000, 0.1), ap()),
             LinkEvent::Rejected(Rejection::UnexpectedSource { .. })
         ));
         assert!(!sim.answered());

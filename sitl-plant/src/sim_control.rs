@@ -1,5 +1,11 @@
 //! The simulation-control parameter service: PARAM_* on a socket of its own, so a user's script can
-//! add payload, rotor bias or wind mid-flight (scenario S4) without touching the autopilot link.
+//! add payload, rotor bias or wind mid-flight (scenario S4) or pause the simulation without
+//! touching the autopilot link.
+//!
+//! Ranges are physical: four rotors at u = 1.5 make 4 x 28 x 1.5 = 168 N, enough to hold 17.1 kg,
+//! so a payload above 9 kg (on the 8 kg vehicle) could never fly and is refused; a wind force
+//! above 100 N per axis (60 % of all the thrust there is) cannot be leaned into; a rotor bias
+//! beyond +-0.75 (half the input range) leaves the vehicle without authority.
 
 use crate::disturbance::Disturbances;
 use mavlink::dialects::common::{MavMessage, MavParamType, PARAM_VALUE_DATA};
@@ -17,57 +23,88 @@ pub struct SimParam {
     pub doc: &'static str,
 }
 
+/// Largest wind force per axis, N.
+const WIND_MAX_N: f64 = 100.0;
+
 /// Every parameter, in index order.
-pub const SIM_PARAMS: [SimParam; 5] = [
+pub const SIM_PARAMS: [SimParam; 6] = [
     SimParam {
         name: "SIM_PAYLOAD_KG",
         min: 0.0,
-        max: 50.0,
-        doc: "payload added to the 8 kg vehicle, kg",
+        max: 9.0,
+        doc: "payload added to the 8 kg vehicle, kg (the rotors lift 17.1 kg in all)",
     },
     SimParam {
         name: "SIM_ROTOR_BIAS",
-        min: -1.5,
-        max: 1.5,
+        min: -0.75,
+        max: 0.75,
         doc: "added to every rotor input before the clip to [0, 1.5]",
     },
     SimParam {
         name: "SIM_WIND_E_N",
-        min: -500.0,
-        max: 500.0,
+        min: -WIND_MAX_N,
+        max: WIND_MAX_N,
         doc: "constant external force east, N",
     },
     SimParam {
         name: "SIM_WIND_N_N",
-        min: -500.0,
-        max: 500.0,
+        min: -WIND_MAX_N,
+        max: WIND_MAX_N,
         doc: "constant external force north, N",
     },
     SimParam {
         name: "SIM_WIND_U_N",
-        min: -500.0,
-        max: 500.0,
+        min: -WIND_MAX_N,
+        max: WIND_MAX_N,
         doc: "constant external force up, N",
+    },
+    SimParam {
+        name: "SIM_PAUSE",
+        min: 0.0,
+        max: 1.0,
+        doc: "1: hold the current state (re-sent, not advanced); 0: run",
     },
 ];
 
-fn get(d: &Disturbances, index: usize) -> f64 {
+/// Index of `SIM_PAUSE`.
+const PAUSE: usize = 5;
+
+/// What sim-control can change: the disturbances of the next period and the pause.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Settings {
+    /// Disturbances from the next period on.
+    pub disturbances: Disturbances,
+    /// Hold the current state.
+    pub paused: bool,
+}
+
+fn get(s: &Settings, index: usize) -> f64 {
+    let d = &s.disturbances;
     match index {
         0 => d.extra_mass_kg,
         1 => d.rotor_bias,
         2 => d.wind_enu_n[0],
         3 => d.wind_enu_n[1],
-        _ => d.wind_enu_n[2],
+        4 => d.wind_enu_n[2],
+        _ => f64::from(u8::from(s.paused)),
     }
 }
 
-fn set(d: &mut Disturbances, index: usize, v: f64) {
+/// Whether `v` is a value parameter `index` takes (the pause is 0 or 1, nothing between).
+fn accepts(index: usize, v: f64) -> bool {
+    let p = &SIM_PARAMS[index];
+    v.is_finite() && (p.min..=p.max).contains(&v) && (index != PAUSE || v == 0.0 || v == 1.0)
+}
+
+fn set(s: &mut Settings, index: usize, v: f64) {
+    let d = &mut s.disturbances;
     match index {
         0 => d.extra_mass_kg = v,
         1 => d.rotor_bias = v,
         2 => d.wind_enu_n[0] = v,
         3 => d.wind_enu_n[1] = v,
-        _ => d.wind_enu_n[2] = v,
+        4 => d.wind_enu_n[2] = v,
+        _ => s.paused = v == 1.0,
     }
 }
 
@@ -80,7 +117,7 @@ fn index_of(param_id: &[u8]) -> Option<usize> {
     SIM_PARAMS.iter().position(|p| p.name == name)
 }
 
-fn value_msg(d: &Disturbances, index: usize) -> MavMessage {
+fn value_msg(d: &Settings, index: usize) -> MavMessage {
     MavMessage::PARAM_VALUE(PARAM_VALUE_DATA {
         param_value: get(d, index) as f32,
         param_count: SIM_PARAMS.len() as u16,
@@ -97,12 +134,12 @@ pub struct Reply {
     pub messages: Vec<MavMessage>,
     /// A refusal or a change, for the log.
     pub note: Option<String>,
-    /// Whether the disturbances changed.
+    /// Whether the settings changed.
     pub changed: bool,
 }
 
-/// Handle one message against the disturbances; non-PARAM messages get an empty reply.
-pub fn handle(msg: &MavMessage, d: &mut Disturbances) -> Reply {
+/// Handle one message against the settings; non-PARAM messages get an empty reply.
+pub fn handle(msg: &MavMessage, d: &mut Settings) -> Reply {
     let mut reply = Reply::default();
     match msg {
         MavMessage::PARAM_REQUEST_LIST(_) => {
@@ -124,7 +161,7 @@ pub fn handle(msg: &MavMessage, d: &mut Disturbances) -> Reply {
             Some(i) => {
                 let p = &SIM_PARAMS[i];
                 let v = f64::from(s.param_value);
-                if v.is_finite() && (p.min..=p.max).contains(&v) {
+                if accepts(i, v) {
                     set(d, i, v);
                     reply.changed = true;
                     reply.note = Some(format!("{} set to {v}", p.name));
@@ -172,40 +209,53 @@ mod tests {
 
     #[test]
     fn set_applies_and_echoes_the_new_value() {
-        let mut d = Disturbances::default();
+        let mut d = Settings::default();
         let r = handle(&set_msg("SIM_PAYLOAD_KG", 2.0), &mut d);
         assert!(r.changed);
-        assert_eq!(d.extra_mass_kg, 2.0);
+        assert_eq!(d.disturbances.extra_mass_kg, 2.0);
         assert_eq!(echoed(&r), ("SIM_PAYLOAD_KG".into(), 2.0));
         handle(&set_msg("SIM_WIND_U_N", -3.0), &mut d);
-        assert_eq!(d.wind_enu_n[2], -3.0);
+        assert_eq!(d.disturbances.wind_enu_n[2], -3.0);
+        let r = handle(&set_msg("SIM_PAUSE", 1.0), &mut d);
+        assert!(r.changed && d.paused);
+        assert_eq!(echoed(&r), ("SIM_PAUSE".into(), 1.0));
+        handle(&set_msg("SIM_PAUSE", 0.0), &mut d);
+        assert!(!d.paused);
     }
 
     #[test]
     fn nan_and_out_of_range_are_refused_with_the_old_value() {
-        let mut d = Disturbances::default();
+        let mut d = Settings::default();
         handle(&set_msg("SIM_ROTOR_BIAS", -0.1), &mut d);
-        for bad in [f32::NAN, 2.0, f32::INFINITY] {
+        for bad in [f32::NAN, 2.0, 0.8, f32::INFINITY] {
             let r = handle(&set_msg("SIM_ROTOR_BIAS", bad), &mut d);
             assert!(!r.changed);
             assert_eq!(echoed(&r), ("SIM_ROTOR_BIAS".into(), -0.1));
         }
-        assert_eq!(d.rotor_bias, f64::from(-0.1f32));
+        assert_eq!(d.disturbances.rotor_bias, f64::from(-0.1f32));
         let r = handle(&set_msg("SIM_PAYLOAD_KG", -1.0), &mut d);
         assert_eq!(echoed(&r).1, 0.0);
+        // More than the rotors can lift, more wind than the thrust can lean into.
+        handle(&set_msg("SIM_PAYLOAD_KG", 1.1), &mut d);
+        let r = handle(&set_msg("SIM_PAYLOAD_KG", 50.0), &mut d);
+        assert_eq!(echoed(&r).1, 1.1);
+        let r = handle(&set_msg("SIM_WIND_N_N", 150.0), &mut d);
+        assert_eq!(echoed(&r).1, 0.0);
+        let r = handle(&set_msg("SIM_PAUSE", 0.5), &mut d);
+        assert!(!r.changed && !d.paused);
         let r = handle(&set_msg("NOPE", 1.0), &mut d);
         assert!(r.messages.is_empty() && r.note.is_some());
     }
 
     #[test]
     fn list_and_read_answer_every_parameter() {
-        let mut d = Disturbances::default();
+        let mut d = Settings::default();
         let list = handle(
             &MavMessage::PARAM_REQUEST_LIST(PARAM_REQUEST_LIST_DATA::default()),
             &mut d,
         );
-        assert_eq!(list.messages.len(), 5);
-        let read = |index: i16, name: &str, d: &mut Disturbances| {
+        assert_eq!(list.messages.len(), 6);
+        let read = |index: i16, name: &str, d: &mut Settings| {
             handle(
                 &MavMessage::PARAM_REQUEST_READ(PARAM_REQUEST_READ_DATA {
                     param_index: index,

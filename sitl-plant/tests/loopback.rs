@@ -129,9 +129,16 @@ fn bad_inputs_are_rejected_and_the_last_valid_input_is_kept() {
     assert!(statustext(&ap).contains("outside"));
     ap.send_raw(b"\xfd\x09garbage that is not mavlink");
     assert!(statustext(&ap).contains("MAVLink"));
-    let mut intruder = Client::new(plant.link, 77);
+    // Another system id from the autopilot's own address is refused to it...
+    ap.system_id = 77;
+    ap.actuators(10_000, [0.1; 4]);
+    assert!(statustext(&ap).contains("system 77"));
+    ap.system_id = 1;
+    // ... and the autopilot's system id from another address is dropped, counted, and reported
+    // to the autopilot, not to the stranger.
+    let mut intruder = Client::new(plant.link, 1);
     intruder.actuators(10_000, [0.1; 4]);
-    assert!(statustext(&intruder).contains("system 77"));
+    assert!(statustext(&ap).contains("1 foreign frames dropped"));
     // None of those advanced the plant: the next state is still the one after 10 ms.
     ap.actuators(10_000, [0.6; 4]);
     assert_eq!(next_state(&ap, Some(10_000)), 20_000);
@@ -239,9 +246,9 @@ fn sim_control_sets_refuses_and_lists_and_the_change_reaches_the_truth() {
         PARAM_REQUEST_LIST_DATA::default(),
     ));
     let mut names = Vec::new();
-    while names.len() < 5 {
+    while names.len() < 6 {
         if let (_, MavMessage::PARAM_VALUE(p)) = ctl.recv() {
-            assert_eq!(p.param_count, 5);
+            assert_eq!(p.param_count, 6);
             names.push(p.param_id.to_str().unwrap().to_string());
         }
     }
@@ -249,6 +256,7 @@ fn sim_control_sets_refuses_and_lists_and_the_change_reaches_the_truth() {
     assert_eq!(
         names,
         [
+            "SIM_PAUSE",
             "SIM_PAYLOAD_KG",
             "SIM_ROTOR_BIAS",
             "SIM_WIND_E_N",
@@ -275,7 +283,7 @@ fn sim_control_sets_refuses_and_lists_and_the_change_reaches_the_truth() {
 }
 
 #[test]
-fn realtime_runs_without_answers_and_cuts_the_rotors_when_the_autopilot_goes_silent() {
+fn realtime_cuts_the_rotors_and_free_runs_when_the_autopilot_goes_silent() {
     let log = temp_path("rt.csv");
     let plant = PlantProc::spawn(&[
         "--realtime",
@@ -308,7 +316,10 @@ fn realtime_runs_without_answers_and_cuts_the_rotors_when_the_autopilot_goes_sil
         }
     }
     assert!(cut_text.unwrap().contains("rotors cut"));
-    assert!(states > 1, "the plant waited for answers in real time");
+    assert!(
+        states > 1,
+        "the plant did not free-run after the hold timeout"
+    );
     assert!(plant.wait());
     let rows = read_truth(&log);
     assert_eq!(rows.last().unwrap()["t_s"], 2.0);
