@@ -1,5 +1,9 @@
 //! The plant link: ODOMETRY (float precision; HIL_STATE_QUATERNION as a fallback) in, exactly one
 //! HIL_ACTUATOR_CONTROLS per state time out, echoing its `time_usec`.
+//!
+//! [`Lockstep`] keeps the answer to the latest state, so a state the plant sends again (its answer
+//! was lost, or the plant is paused) gets the same answer, byte for byte, without another control
+//! step; an older state (reordered on the wire) never moves vehicle time backwards.
 
 use crate::core::geo::GeoPoint;
 use mavlink::dialects::common::*;
@@ -99,9 +103,112 @@ pub fn actuator_controls(time_usec: u64, u: &Input4, armed: bool) -> MavMessage 
     })
 }
 
+/// Wall time without a new state after which the last answer is sent again, s (the plant
+/// re-sends its state too; either copy getting through restarts lockstep).
+pub const ANSWER_RESEND_S: f64 = 0.1;
+/// Wall time from the first HIL_STATE_QUATERNION without any ODOMETRY before the integer-unit
+/// state is used, s: a plant that sends ODOMETRY re-sends it within this (its re-send period is
+/// 100 ms at most), so a lost, duplicated or reordered datagram never makes the first state,
+/// and home, from HIL's integer units.
+pub const HIL_FALLBACK_S: f64 = 1.0;
+
+/// How a state relates to the one answered last.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StateAge {
+    /// A later state: run the vehicle on it and answer.
+    New,
+    /// The state answered last, again: send the cached answer.
+    Repeat,
+    /// An earlier state (reordered): ignore.
+    Old,
+}
+
+/// The lockstep bookkeeping of the plant link: the last answer and when it went out.
+#[derive(Clone, Debug, Default)]
+pub struct Lockstep {
+    last: Option<(u64, Vec<u8>)>,
+    sent_wall_s: f64,
+    first_hil_wall_s: Option<f64>,
+}
+
+impl Lockstep {
+    /// Classify a state at `time_usec`. After the plant link was declared lost
+    /// (`link_lost`), an earlier time is a restarted plant and counts as new.
+    pub fn age(&self, time_usec: u64, link_lost: bool) -> StateAge {
+        match &self.last {
+            None => StateAge::New,
+            Some((t, _)) if *t == time_usec => StateAge::Repeat,
+            Some((t, _)) if *t > time_usec && !link_lost => StateAge::Old,
+            Some(_) => StateAge::New,
+        }
+    }
+
+    /// The answer `frame` to the state at `time_usec` went out at `wall_s`.
+    pub fn answered(&mut self, time_usec: u64, frame: Vec<u8>, wall_s: f64) {
+        self.last = Some((time_usec, frame));
+        self.sent_wall_s = wall_s;
+    }
+
+    /// The cached answer, to send again now (`wall_s`).
+    pub fn repeat(&mut self, wall_s: f64) -> Option<&[u8]> {
+        self.sent_wall_s = wall_s;
+        self.last.as_ref().map(|(_, f)| f.as_slice())
+    }
+
+    /// The cached answer if nothing went out for [`ANSWER_RESEND_S`] (the wall-clock tick).
+    pub fn resend_due(&mut self, wall_s: f64) -> Option<&[u8]> {
+        if self.last.is_some() && wall_s - self.sent_wall_s >= ANSWER_RESEND_S {
+            self.repeat(wall_s)
+        } else {
+            None
+        }
+    }
+
+    /// Time of the state answered last, µs.
+    pub fn last_time_usec(&self) -> Option<u64> {
+        self.last.as_ref().map(|(t, _)| *t)
+    }
+
+    /// A HIL_STATE_QUATERNION arrived at `wall_s`; whether it is to be used as the state (no
+    /// ODOMETRY has ever arrived, for [`HIL_FALLBACK_S`] since the first of them).
+    pub fn use_hil_state(&mut self, odometry_seen: bool, wall_s: f64) -> bool {
+        if odometry_seen {
+            return false;
+        }
+        let first = *self.first_hil_wall_s.get_or_insert(wall_s);
+        wall_s - first >= HIL_FALLBACK_S
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_repeated_state_gets_the_cached_answer_and_an_older_one_is_ignored() {
+        let mut l = Lockstep::default();
+        assert_eq!(l.age(0, false), StateAge::New);
+        l.answered(10_000, vec![1, 2, 3], 5.0);
+        assert_eq!(l.age(10_000, false), StateAge::Repeat);
+        assert_eq!(l.age(0, false), StateAge::Old);
+        assert_eq!(l.age(20_000, false), StateAge::New);
+        // A restarted plant (link declared lost) starts again from 0.
+        assert_eq!(l.age(0, true), StateAge::New);
+        assert_eq!(l.repeat(5.01), Some(&[1u8, 2, 3][..]));
+        assert_eq!(l.resend_due(5.05), None);
+        assert_eq!(l.resend_due(5.2), Some(&[1u8, 2, 3][..]));
+        assert_eq!(l.resend_due(5.25), None);
+        assert_eq!(l.last_time_usec(), Some(10_000));
+    }
+
+    #[test]
+    fn hil_state_is_a_fallback_only_for_a_plant_without_odometry() {
+        let mut l = Lockstep::default();
+        assert!(!l.use_hil_state(false, 3.0));
+        assert!(!l.use_hil_state(false, 3.5));
+        assert!(l.use_hil_state(false, 4.0));
+        assert!(!l.use_hil_state(true, 5.0));
+    }
 
     #[test]
     fn odometry_round_trip() {

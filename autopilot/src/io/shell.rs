@@ -73,7 +73,7 @@ struct Shell {
     params_file: Option<PathBuf>,
     t0: Instant,
     last_plant_s: Option<f64>,
-    last_answered_usec: Option<u64>,
+    lockstep: plant_link::Lockstep,
     odometry_seen: bool,
     origin_from_plant: bool,
     battery: Battery,
@@ -180,7 +180,7 @@ pub async fn run(cfg: Config, shutdown: impl Future<Output = ()>) -> Result<(), 
         params_file: cfg.params_file,
         t0: Instant::now(),
         last_plant_s: None,
-        last_answered_usec: None,
+        lockstep: plant_link::Lockstep::default(),
         odometry_seen: false,
         origin_from_plant: false,
         battery: Battery::new(cap),
@@ -219,7 +219,7 @@ pub async fn run(cfg: Config, shutdown: impl Future<Output = ()>) -> Result<(), 
         }
     }
     // Leave the plant with zero thrust.
-    if let Some(t) = sh.last_answered_usec {
+    if let Some(t) = sh.lockstep.last_time_usec() {
         let f = sh.plant_enc.encode(&plant_link::actuator_controls(
             t,
             &quad_model::Input4::zeros(),
@@ -341,63 +341,102 @@ impl Shell {
                 }
                 MavMessage::HIL_STATE_QUATERNION(m) => {
                     self.ground_truth = Some(m.clone());
-                    if !self.origin_from_plant && !self.v.armed() {
-                        // Anchor our local frame at the plant's: its lat/lon minus its local position.
-                        if let Some(x) = self.v.estimate() {
-                            let g = plant_link::hil_geo(m);
-                            let here = crate::core::geo::LocalOrigin(g);
-                            let o = here.to_geo(&-nalgebra::Vector3::new(
-                                x[quad_model::ix::X],
-                                x[quad_model::ix::Y],
-                                x[quad_model::ix::Z],
-                            ));
-                            self.v.set_origin(o);
-                            self.origin_from_plant = true;
-                        }
-                    }
-                    if self.odometry_seen {
-                        None
-                    } else {
+                    let s = if self.lockstep.use_hil_state(self.odometry_seen, now) {
                         plant_link::from_hil_state(m, &self.v.origin().0)
-                    }
+                    } else {
+                        None
+                    };
+                    self.anchor_origin();
+                    s
+                }
+                MavMessage::STATUSTEXT(_) | MavMessage::NAMED_VALUE_FLOAT(_) => {
+                    self.relay_from_plant(&msg);
+                    None
                 }
                 _ => None,
             };
             let Some(s) = state else { continue };
-            if self.last_answered_usec == Some(s.time_usec) {
-                continue; // HIL_STATE_QUATERNION and ODOMETRY of the same instant: answer once
-            }
-            if self.last_plant_s.is_none() || !self.v.prearm().plant_link_alive {
-                self.v.set_plant_alive(true);
-            }
-            self.last_plant_s = Some(now);
-            if let Some(prev) = self.last_state_usec {
-                let dt = s.time_usec.saturating_sub(prev) as f64 * 1e-6;
-                self.battery
-                    .step(dt, self.v.armed(), self.v.actuators().sum());
-            }
-            self.last_state_usec = Some(s.time_usec);
-            self.v.set_wall_clock(now);
-            if self.v.on_state(s.time_usec as f64 * 1e-6, s.x) {
-                let t = Instant::now();
-                self.v.control_step();
-                self.v.set_solve_time_us(t.elapsed().as_secs_f64() * 1e6);
-            }
-            let u = self.v.actuators();
-            let f = self.plant_enc.encode(&plant_link::actuator_controls(
-                s.time_usec,
-                &u,
-                self.v.armed(),
-            ));
-            let _ = self.plant.try_send_to(&f, self.plant_addr);
-            self.last_answered_usec = Some(s.time_usec);
-            let tel = self
-                .telemetry_clock
-                .advance(now, Some(s.time_usec as f64 * 1e-6));
-            self.publish(tel);
-            self.flush_notes();
-            self.send_streams(now);
+            self.on_plant_state(s, now);
+            self.anchor_origin();
         }
+    }
+
+    /// One state from the plant: a new one runs the vehicle and is answered; the state answered
+    /// last (a re-send: its answer was lost, or the plant is paused) gets the same answer again
+    /// without a control step; an older one (reordered) is ignored.
+    fn on_plant_state(&mut self, s: plant_link::PlantState, now: f64) {
+        let link_lost = self.last_plant_s.is_some() && !self.v.prearm().plant_link_alive;
+        let age = self.lockstep.age(s.time_usec, link_lost);
+        if age == plant_link::StateAge::Old {
+            return;
+        }
+        if self.last_plant_s.is_none() || link_lost {
+            self.v.set_plant_alive(true);
+        }
+        self.last_plant_s = Some(now);
+        if age == plant_link::StateAge::Repeat {
+            if let Some(f) = self.lockstep.repeat(now) {
+                let _ = self.plant.try_send_to(f, self.plant_addr);
+            }
+            return;
+        }
+        if let Some(prev) = self.last_state_usec {
+            let dt = s.time_usec.saturating_sub(prev) as f64 * 1e-6;
+            self.battery
+                .step(dt, self.v.armed(), self.v.actuators().sum());
+        }
+        self.last_state_usec = Some(s.time_usec);
+        self.v.set_wall_clock(now);
+        if self.v.on_state(s.time_usec as f64 * 1e-6, s.x) {
+            let t = Instant::now();
+            self.v.control_step();
+            self.v.set_solve_time_us(t.elapsed().as_secs_f64() * 1e6);
+        }
+        let u = self.v.actuators();
+        let f = self.plant_enc.encode(&plant_link::actuator_controls(
+            s.time_usec,
+            &u,
+            self.v.armed(),
+        ));
+        let _ = self.plant.try_send_to(&f, self.plant_addr);
+        self.lockstep.answered(s.time_usec, f, now);
+        let tel = self
+            .telemetry_clock
+            .advance(now, Some(s.time_usec as f64 * 1e-6));
+        self.publish(tel);
+        self.flush_notes();
+        self.send_streams(now);
+    }
+
+    /// Anchor our local frame at the plant's (once, disarmed): the lat/lon of its
+    /// HIL_STATE_QUATERNION minus the local position of the estimate of the same instant.
+    fn anchor_origin(&mut self) {
+        if self.origin_from_plant || self.v.armed() {
+            return;
+        }
+        let Some(m) = &self.ground_truth else { return };
+        if self.last_state_usec != Some(m.time_usec) {
+            return;
+        }
+        if let Some(x) = self.v.estimate() {
+            let here = crate::core::geo::LocalOrigin(plant_link::hil_geo(m));
+            let o = here.to_geo(&-nalgebra::Vector3::new(
+                x[quad_model::ix::X],
+                x[quad_model::ix::Y],
+                x[quad_model::ix::Z],
+            ));
+            self.v.set_origin(o);
+            self.origin_from_plant = true;
+        }
+    }
+
+    /// The plant's STATUSTEXT (rejected or foreign frames, rotors cut) and NAMED_VALUE_FLOAT
+    /// (`SIM_RTF`, the real-time factor) go on to the ground stations as they are.
+    fn relay_from_plant(&mut self, msg: &MavMessage) {
+        if let MavMessage::STATUSTEXT(m) = msg {
+            tracing::warn!("{}", m.text.to_str().unwrap_or("plant: (unreadable text)"));
+        }
+        self.broadcast(msg);
     }
 
     // ---- ground stations -------------------------------------------------------------------
@@ -679,6 +718,10 @@ impl Shell {
         self.v.set_wall_clock(now);
         let tel = self.telemetry_clock.advance(now, None);
         self.publish(tel);
+        // Lockstep: our answer may have been lost; the plant re-sends its state too.
+        if let Some(f) = self.lockstep.resend_due(now) {
+            let _ = self.plant.try_send_to(f, self.plant_addr);
+        }
         // Plant watchdog.
         if let Some(t) = self.last_plant_s {
             let timeout = self.v.params.get("COM_PLANT_LOSS_T");
