@@ -5,9 +5,14 @@
 //!   reading their `listening` lines; children are killed on drop.
 //! - [`client`]: an async ground station: heartbeats, commands with ACK and retries, mission
 //!   upload/download, parameters, telemetry watch and waits on vehicle time.
+//! - [`proxy`]: a lossy loopback proxy for the plant link (drop, duplicate, reorder; seeded).
+//! - [`sim_control`]: the plant's sim-control parameters (pause and resume, payload, wind).
 
 pub mod client;
 pub mod procs;
+pub mod proxy;
+pub mod sim_control;
 
 pub use client::{Client, ClientError, Item};
 pub use procs::{HarnessError, Program, Sitl, SitlOptions};
+pub use proxy::{LinkProxy, LossSpec};

@@ -8,6 +8,8 @@ use std::time::Duration;
 use tokio::io::{AsyncBufReadExt, BufReader};
 use tokio::process::{Child, Command};
 
+use crate::proxy::{LinkProxy, LossSpec};
+
 /// Errors starting the processes.
 #[derive(Debug, thiserror::Error)]
 pub enum HarnessError {
@@ -122,6 +124,8 @@ pub struct SitlOptions {
     pub instance: u8,
     /// The autopilot's parameter file (None: a fresh one in the temp dir).
     pub params_file: Option<PathBuf>,
+    /// Put a lossy [`LinkProxy`] between the autopilot and the plant.
+    pub link_loss: Option<LossSpec>,
 }
 
 impl SitlOptions {
@@ -135,6 +139,7 @@ impl SitlOptions {
             truth_log: None,
             instance: 0,
             params_file: None,
+            link_loss: None,
         }
     }
 }
@@ -163,6 +168,8 @@ pub struct Sitl {
     pub truth_log: PathBuf,
     /// The vehicle's system id.
     pub sysid: u8,
+    /// The lossy proxy on the plant link, if asked for.
+    pub proxy: Option<LinkProxy>,
 }
 
 async fn read_listening(
@@ -237,6 +244,11 @@ impl Sitl {
             .ok_or_else(|| HarnessError::NoListeningLine("plant".into(), pl.clone()))?;
         let sim_control = field(&pl, "sim_control")
             .ok_or_else(|| HarnessError::NoListeningLine("plant".into(), pl.clone()))?;
+        let proxy = match opts.link_loss {
+            Some(spec) => Some(LinkProxy::start(plant_link, spec).await?),
+            None => None,
+        };
+        let plant_for_autopilot = proxy.as_ref().map_or(plant_link, |p| p.autopilot_side);
         let params_file = opts
             .params_file
             .clone()
@@ -245,7 +257,7 @@ impl Sitl {
             "--instance".into(),
             opts.instance.to_string(),
             "--plant".into(),
-            plant_link.to_string(),
+            plant_for_autopilot.to_string(),
             "--mavsdk-addr".into(),
             mavsdk_sock.local_addr()?.to_string(),
             "--mavsdk-bind".into(),
@@ -285,6 +297,7 @@ impl Sitl {
             gcs_sock: Some(gcs_sock),
             truth_log,
             sysid: opts.instance + 1,
+            proxy,
         })
     }
 
@@ -312,6 +325,15 @@ impl Sitl {
     /// The truth log path.
     pub fn truth_log(&self) -> &Path {
         &self.truth_log
+    }
+
+    /// Wait (at most `wall`) for the plant to exit by itself (`--duration-s` reached); whether it
+    /// did. The truth log is complete then.
+    pub async fn wait_plant_exit(&mut self, wall: Duration) -> bool {
+        matches!(
+            tokio::time::timeout(wall, self.plant.wait()).await,
+            Ok(Ok(s)) if s.success()
+        )
     }
 }
 
