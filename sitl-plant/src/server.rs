@@ -108,7 +108,7 @@ impl Shell {
             let n = self.sim.foreign_frames();
             warn!("link: dropped {r} ({n} foreign frames so far)");
             if let Some(to) = self.reply_to {
-                let text = format!("plant: {n} foreign frames dropped, last {from}");
+                let text = format!("plant: {n} foreign frames from {from}");
                 self.send(
                     to,
                     &link::statustext(MavSeverity::MAV_SEVERITY_WARNING, &text),

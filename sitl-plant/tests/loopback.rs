@@ -138,7 +138,7 @@ fn bad_inputs_are_rejected_and_the_last_valid_input_is_kept() {
     // to the autopilot, not to the stranger.
     let mut intruder = Client::new(plant.link, 1);
     intruder.actuators(10_000, [0.1; 4]);
-    assert!(statustext(&ap).contains("1 foreign frames dropped"));
+    assert!(statustext(&ap).contains("1 foreign frames from"));
     // None of those advanced the plant: the next state is still the one after 10 ms.
     ap.actuators(10_000, [0.6; 4]);
     assert_eq!(next_state(&ap, Some(10_000)), 20_000);

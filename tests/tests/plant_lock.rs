@@ -19,7 +19,7 @@ async fn a_foreign_port_sending_as_system_1_changes_nothing() {
         attacked
             .texts
             .iter()
-            .any(|t| t.contains("foreign frames dropped")),
+            .any(|t| t.contains("foreign frames from")),
         "the ground station was warned: {:?}",
         attacked.texts
     );

@@ -56,9 +56,19 @@ pub async fn reproducible_flight(
     loss: Option<LossSpec>,
     foreign: bool,
 ) -> Flight {
+    flight_of(FLIGHT_S, plant_args, loss, foreign).await
+}
+
+/// [`reproducible_flight`] cut at `duration_s` of simulated time.
+pub async fn flight_of(
+    duration_s: f64,
+    plant_args: &[&str],
+    loss: Option<LossSpec>,
+    foreign: bool,
+) -> Flight {
     let (p, a) = programs();
     let mut o = SitlOptions::new(p, a);
-    o.plant_args = ["--paused", "--duration-s", &FLIGHT_S.to_string()]
+    o.plant_args = ["--paused", "--duration-s", &duration_s.to_string()]
         .iter()
         .chain(plant_args)
         .map(|s| s.to_string())
@@ -68,8 +78,6 @@ pub async fn reproducible_flight(
     o.link_loss = loss;
     let mut sitl = Sitl::start(o).await.expect("start processes");
     let c = sitl.mavsdk_client().unwrap();
-    let sent = Arc::new(AtomicU64::new(0));
-    let attacker = foreign.then(|| tokio::spawn(foreign_thrust(sitl.plant_link, sent.clone())));
     c.wait_heartbeat(Duration::from_secs(20))
         .await
         .expect("heartbeat");
@@ -81,6 +89,9 @@ pub async fn reproducible_flight(
     })
     .await
     .unwrap();
+    // The link is locked to the autopilot by now (the first autopilot wins, as in PX4).
+    let sent = Arc::new(AtomicU64::new(0));
+    let attacker = foreign.then(|| tokio::spawn(foreign_thrust(sitl.plant_link, sent.clone())));
     let h = c.home().await.expect("home");
     let home = GeoPoint {
         lat_deg: h.latitude as f64 * 1e-7,
