@@ -13,7 +13,7 @@ use rand::Rng;
 use sitl_harness::garbage::{self, for_cases, wild_f32, Garbage};
 use sitl_plant::disturbance::Disturbances;
 use sitl_plant::link::{parse_datagram, rotor_inputs, Peer, Rejection, INPUT_TOLERANCE};
-use sitl_plant::sim_control::{handle, SIM_PARAMS};
+use sitl_plant::sim_control::{handle, Settings, SIM_PARAMS};
 
 #[test]
 fn link_datagrams_never_panic_and_valid_frames_come_out_in_order() {
@@ -76,29 +76,47 @@ fn rotor_inputs_are_accepted_exactly_when_finite_and_in_range() {
 }
 
 #[test]
-fn the_link_stays_locked_to_its_first_system() {
+fn the_link_stays_locked_to_its_first_system_and_address() {
+    let addr = |port: u16| std::net::SocketAddr::from(([127, 0, 0, 1], port));
     for_cases("link lock", 2000, |r, _| {
         let mut peer = Peer::default();
         let first: u32 = r.gen_range(0..=255);
-        assert_eq!(peer.admit(first), Ok(()));
+        let first_port: u16 = r.gen_range(1024..=1030);
+        assert_eq!(peer.admit(first, addr(first_port)), Ok(()));
         for _ in 0..20 {
             let s = if r.gen() { first } else { r.gen_range(0..=255) };
-            assert_eq!(peer.admit(s).is_ok(), s == first);
+            let port = if r.gen() {
+                first_port
+            } else {
+                r.gen_range(1024..=1030)
+            };
+            assert_eq!(
+                peer.admit(s, addr(port)).is_ok(),
+                s == first && port == first_port
+            );
             assert_eq!(peer.system_id(), Some(first));
+            assert_eq!(peer.addr(), Some(addr(first_port)));
         }
     });
 }
 
 #[test]
 fn sim_control_keeps_every_disturbance_in_range_and_answers_with_the_value_in_effect() {
-    let get = |d: &Disturbances, i: usize| match i {
-        0 => d.extra_mass_kg,
-        1 => d.rotor_bias,
-        k => d.wind_enu_n[k - 2],
+    let get = |s: &Settings, i: usize| {
+        let d = &s.disturbances;
+        match i {
+            0 => d.extra_mass_kg,
+            1 => d.rotor_bias,
+            5 => f64::from(u8::from(s.paused)),
+            k => d.wind_enu_n[k - 2],
+        }
     };
     for_cases("sim-control", 300, |r, seed| {
         let mut g = Garbage::new(seed, 245);
-        let mut d = Disturbances::default();
+        let mut d = Settings {
+            disturbances: Disturbances::default(),
+            paused: false,
+        };
         for _ in 0..40 {
             // Typed PARAM_* aimed at SIM_* names (valid, bounds, outside, hostile), or anything
             // the generator makes that parses.
