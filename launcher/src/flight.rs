@@ -178,11 +178,20 @@ pub async fn fly_on(client: &Client, opts: &FlightOptions) -> Result<FlightRecor
         texts: Vec::new(),
     };
     let mut next_print = Instant::now();
+    // Done at the first HEARTBEAT saying disarmed that was sent after the vehicle was seen in the
+    // air. HEARTBEAT is a 1 Hz wall-clock stream: at lockstep speed a whole flight can fit
+    // between two of them, and the latest one may still be the disarmed one from before the arming.
+    let mut airborne = false;
     loop {
         let msg = tokio::time::timeout(Duration::from_secs(10), rx.recv()).await;
         let now_s = client.vehicle_time_s().unwrap_or(t0);
         match msg {
             Ok(Ok(m)) => {
+                match &m.msg {
+                    MavMessage::GLOBAL_POSITION_INT(g) if g.relative_alt > 500 => airborne = true,
+                    MavMessage::HEARTBEAT(h) if airborne && h.base_mode.bits() & 128 == 0 => break,
+                    _ => {}
+                }
                 if let Some((name, v)) = named_value(&m.msg) {
                     match name.as_str() {
                         "MPC_SOLVUS" => rec.solve_us.push(v),
@@ -211,9 +220,6 @@ pub async fn fly_on(client: &Client, opts: &FlightOptions) -> Result<FlightRecor
                 "{}",
                 status_line(client, now_s - t0, &home, &polyline, items.len())
             );
-        }
-        if now_s - t0 > 1.0 && !client.armed() {
-            break;
         }
         if now_s - t0 > opts.timeout_vehicle_s {
             return Err(sitl_harness::ClientError::Timeout(format!(

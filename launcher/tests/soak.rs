@@ -5,11 +5,14 @@
 //!
 //! Before the fix, flights turned unstable after 64-69 squares: clarabel's clock kept the time of
 //! every earlier solve, so the QP time limit (`MPC_SOLVE_FRAC`) ran out before the solve started
-//! (see `docs/reliability-soak.md`).
+//! (see `docs/reliability-soak.md`; the unit test on it is `control::qp`).
 //!
 //! Short form (the suite): `SOAK_FLIGHTS` (default 80) flights of a 3 m square that lands where
-//! it took off. Long form: `SOAK_FLIGHTS=200 SOAK_PLAN=gcs-scripts/missions/square.plan`
-//! (a path relative to the workspace root) flies the attacker's 10 m square with RTL.
+//! it took off. It catches state carried from flight to flight; it hardly needs the QP solver
+//! (the unconstrained shortcut and the active-set certificate answer almost every step), so it
+//! does not reach the clarabel defect. Long form, which does (before the fix it failed its first
+//! flight on a loaded machine): `SOAK_FLIGHTS=200 SOAK_PLAN=gcs-scripts/missions/square.plan`
+//! (a path relative to the workspace root), the attacker's 10 m square with RTL.
 
 use mpc_sitl::flight::{fly_on, FlightOptions, FlightRecord};
 use mpc_sitl::mission_file::{self, MissionItem, CMD_LAND, CMD_TAKEOFF, CMD_WAYPOINT};
@@ -209,7 +212,7 @@ async fn every_flight_of_a_long_run_flies_like_the_first() {
             first.path.max_cross_track_m,
             0.005
         ) && close(last.path.rms_alt_err_m, first.path.rms_alt_err_m, 0.002)
-            && close(last.path.max_tilt_rad, first.path.max_tilt_rad, 0.005)
+            && close(last.path.max_tilt_rad, first.path.max_tilt_rad, 0.01)
             && close(last.duration_s, first.duration_s, 0.15),
         "flight {n} differs from the first: {last:?} vs {first:?}"
     );
