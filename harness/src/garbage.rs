@@ -108,8 +108,8 @@ pub fn wild_f32(r: &mut ChaCha8Rng) -> f32 {
     }
 }
 
-/// A parameter value outside every parameter's range (NaN, ±inf, ±f32::MAX, ±1e30, a huge
-/// whole number, or a bytewise integer far out of range).
+/// A parameter value outside every parameter's range, read as a real or as a bytewise integer
+/// (NaN, ±inf, ±f32::MAX, ±1e30, a huge whole number, a NaN with a payload).
 pub fn invalid_param_value(r: &mut ChaCha8Rng) -> f32 {
     match r.gen_range(0..8) {
         0 => f32::NAN,
@@ -119,7 +119,9 @@ pub fn invalid_param_value(r: &mut ChaCha8Rng) -> f32 {
         4 => -f32::MAX,
         5 => 1e30,
         6 => -4e9,
-        _ => f32::from_bits(r.gen_range(0x0010_0000..0x007f_ffff)), // bytewise >= 2^20
+        // A NaN with a payload: as a bytewise integer it is above 2^31 - 2^23, out of range too.
+        // (Not a subnormal: that is a bytewise integer but also a valid tiny real.)
+        _ => f32::from_bits(0x7f80_0001 + r.gen_range(0..0x003f_ffff)),
     }
 }
 
@@ -139,6 +141,19 @@ const PARAM_NAMES: [&str; 10] = [
 
 /// A typed message with hostile fields (never an ARM, never a valid parameter value).
 pub fn hostile(r: &mut ChaCha8Rng) -> MavMessage {
+    hostile_with(r, false)
+}
+
+/// [`hostile`]; `inert`: no command or SET_MODE that a vehicle may carry out (LAND, RTL, a mode
+/// change...), so that a flying vehicle keeps doing what it does (for measurements under a storm).
+pub fn hostile_with(r: &mut ChaCha8Rng, inert: bool) -> MavMessage {
+    let inert_cmds = [
+        MavCmd::MAV_CMD_REQUEST_MESSAGE,
+        MavCmd::MAV_CMD_GET_MESSAGE_INTERVAL,
+        MavCmd::MAV_CMD_DO_SET_SERVO,
+        MavCmd::MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN,
+        MavCmd::MAV_CMD_NAV_WAYPOINT,
+    ];
     let cmds = [
         MavCmd::MAV_CMD_NAV_TAKEOFF,
         MavCmd::MAV_CMD_NAV_LAND,
@@ -153,7 +168,11 @@ pub fn hostile(r: &mut ChaCha8Rng) -> MavMessage {
         MavCmd::MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN,
         MavCmd::MAV_CMD_NAV_WAYPOINT,
     ];
-    let cmd = cmds[r.gen_range(0..cmds.len())];
+    let cmd = if inert {
+        inert_cmds[r.gen_range(0..inert_cmds.len())]
+    } else {
+        cmds[r.gen_range(0..cmds.len())]
+    };
     let mission_type = [
         MavMissionType::MAV_MISSION_TYPE_MISSION,
         MavMissionType::MAV_MISSION_TYPE_FENCE,
@@ -291,7 +310,7 @@ pub fn hostile(r: &mut ChaCha8Rng) -> MavMessage {
                 mode: MavModeFlag::from_bits_truncate(r.gen()),
             })
         }
-        11 => MavMessage::SET_MODE(SET_MODE_DATA {
+        11 if !inert => MavMessage::SET_MODE(SET_MODE_DATA {
             custom_mode: r.gen(),
             target_system: 1,
             base_mode: MavModeFlag::from_bits_truncate(r.gen()),
@@ -322,6 +341,7 @@ pub struct Garbage {
     seq: u8,
     n: u64,
     counts: [u64; KINDS.len()],
+    inert: bool,
 }
 
 impl Garbage {
@@ -333,7 +353,15 @@ impl Garbage {
             seq: 0,
             n: 0,
             counts: [0; KINDS.len()],
+            inert: false,
         }
+    }
+
+    /// Typed hostile frames from now on carry no command a vehicle may carry out
+    /// ([`hostile_with`]): for measuring a flying vehicle under a storm.
+    pub fn inert(mut self) -> Self {
+        self.inert = true;
+        self
     }
 
     /// The random source (for tests that build their own messages from the same seed).
@@ -374,7 +402,7 @@ impl Garbage {
 
     /// A typed hostile message as a frame.
     pub fn hostile_frame(&mut self) -> Vec<u8> {
-        let m = hostile(&mut self.rng);
+        let m = hostile_with(&mut self.rng, self.inert);
         let seq = self.next_seq();
         frame(self.sysid, 190, seq, &m)
     }
