@@ -73,9 +73,10 @@ mod tests {
             .filter(|_| matches!(b.admit(0.0), Verdict::Send { .. }))
             .count();
         assert_eq!(sent, BURST as usize);
-        assert_eq!(b.suppressed(), 90);
-        // One second later: RATE_HZ more, the first of them reports the 90.
-        assert_eq!(b.admit(1.0), Verdict::Send { held_back: 90 });
+        let held = 100 - BURST as u64;
+        assert_eq!(b.suppressed(), held);
+        // One second later: RATE_HZ more, the first of them reports what was held back.
+        assert_eq!(b.admit(1.0), Verdict::Send { held_back: held });
         let more = (0..100)
             .filter(|_| matches!(b.admit(1.0), Verdict::Send { .. }))
             .count();
