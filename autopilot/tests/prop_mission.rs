@@ -92,7 +92,7 @@ fn two_peers_interleaving_never_mix_or_lose_the_stored_mission() {
     let mut v = Vehicle::new(ParamTable::new(), HOME);
     v.on_state(0.0, quad_model::State12::zeros());
     for_cases("mission protocol", 500, |r, _| {
-        let _ = v.clear_mission();
+        v.clear_mission();
         v.clear_fence();
         v.clear_rally();
         let mut p = MissionProtocol::default();
