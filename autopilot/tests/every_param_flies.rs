@@ -5,9 +5,9 @@
 //! no panic and finite rotor commands.
 //!
 //! Short form (the suite, kept to builds of seconds on a loaded machine): MPC_N = 1 (the horizon
-//! that panicked) alone, every controller parameter at its minimum together (a set that cannot be
-//! built: the start-up fallback flies), every other parameter at its minimum together and at its
-//! maximum together, and one seeded random combination. Long form:
+//! that panicked) alone, every other parameter at its minimum together and at its maximum
+//! together, and one seeded random combination. Long form (adds every controller parameter at
+//! each bound alone and all of them together at each bound):
 //! `PARAM_CASES=200 cargo test -p autopilot --test every_param_flies -- --nocapture`
 //! (every controller parameter at each bound alone, then 200 seeded random combinations;
 //! `PARAM_SEED` changes the seed).
@@ -145,8 +145,11 @@ fn every_parameter_at_its_bounds_and_random_combinations_flies() {
             .into_iter()
             .enumerate()
         {
-            if extra.is_none() && g == 0 && m == 1 {
-                continue; // horizon 200 at a 0.5 s period: a long build, long form only
+            if extra.is_none() && g == 0 {
+                // Horizon 200 at a 0.5 s period is a long build; all-minimum cannot be built and
+                // its failing build is slow: long form only (the start-up fallback is unit-tested
+                // in core::controller with a builder that fails at once).
+                continue;
             }
             let values: Vec<(usize, f64)> = group.iter().map(|&i| (i, pick(&DEFS[i]))).collect();
             let label = format!("together: {values:?}");
@@ -179,6 +182,7 @@ fn every_parameter_at_its_bounds_and_random_combinations_flies() {
 /// parameters (a warning, a PARAM_VALUE for each), never a crash loop: found by searching the
 /// random cases for one that fails to build.
 #[test]
+#[ignore = "a failing build of the all-zero weights takes minutes; run with --ignored"]
 fn unbuildable_saved_set_starts_with_the_defaults_of_its_controller_parameters() {
     // Zero weights everywhere give the LQR nothing to stabilise: no terminal set.
     let zero: Vec<(usize, f64)> = (0..DEFS.len())

@@ -251,12 +251,19 @@ async fn a_flood_of_weight_changes_costs_a_few_rebuilds() {
     let mut most_threads = 0;
     // Wait for the rebuild of the last value (each build reports its running number).
     let built = c
-        .wait_until(600.0, Duration::from_secs(300), "the last rebuild", |c| {
-            most_threads = most_threads.max(threads_of(pid).unwrap_or(0));
-            c.texts()
-                .iter()
-                .any(|t| t.contains("controller rebuilt") && t.ends_with(&format!("={last}")))
-        })
+        // Builds run on the wall clock while lockstep races ahead: wait for the message itself
+        // (no vehicle-time limit), with a wall-clock safety net.
+        .wait_until(
+            f64::INFINITY,
+            Duration::from_secs(300),
+            "the last rebuild",
+            |c| {
+                most_threads = most_threads.max(threads_of(pid).unwrap_or(0));
+                c.texts()
+                    .iter()
+                    .any(|t| t.contains("controller rebuilt") && t.ends_with(&format!("={last}")))
+            },
+        )
         .await;
     let texts = c.texts();
     built.unwrap_or_else(|e| panic!("{e}: {texts:?}"));
