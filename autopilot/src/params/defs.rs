@@ -13,8 +13,8 @@ pub const DEFS: &[ParamDef] = &[
         doc: "Control period Ts (rounded to a multiple of the plant period)" },
     ParamDef { name: "MPC_N", kind: Int, default: 50.0, min: 1.0, max: 200.0, unit: "", mutability: SetupOnly,
         doc: "Horizon N, counted as input moves" },
-    ParamDef { name: "MPC_SOLVE_FRAC", kind: Real, default: 0.5, min: 0.0, max: 10.0, unit: "", mutability: SetupOnly,
-        doc: "Wall-clock limit of each QP solve as a fraction of MPC_TS (an overlong solve becomes a counted fallback); 0 = no limit, iteration caps only, so a lockstep flight does not depend on the machine's load" },
+    ParamDef { name: "MPC_SOLVE_FRAC", kind: Real, default: 0.0, min: 0.0, max: 10.0, unit: "", mutability: SetupOnly,
+        doc: "Wall-clock limit of each QP solve as a fraction of MPC_TS (an overlong solve becomes a counted fallback); 0 (default) = no limit, iteration caps only: in lockstep and paced real time the plant waits for the controller, so a limit would only make a flight depend on the machine's load; set it to emulate an on-board real-time budget" },
     // Weights: Q diagonal per subsystem state (x/y: omega, angle, velocity, position; z/yaw: rate, value), R per axis.
     ParamDef { name: "MPC_QX_W", kind: Real, default: 1.0, min: 0.0, max: 1e6, unit: "", mutability: Runtime, doc: "x subsystem weight on body rate" },
     ParamDef { name: "MPC_QX_ANG", kind: Real, default: 1.0, min: 0.0, max: 1e6, unit: "", mutability: Runtime, doc: "x subsystem weight on pitch angle" },
