@@ -141,10 +141,7 @@ fn every_parameter_at_its_bounds_and_random_combinations_flies() {
     // Together: the controller parameters all at their minimum, all at their maximum; the
     // others (they share the default controller) the same.
     for (g, group) in [&ctl, &other].into_iter().enumerate() {
-        for (m, pick) in [|d: &ParamDef| d.min, |d: &ParamDef| d.max]
-            .into_iter()
-            .enumerate()
-        {
+        for pick in [|d: &ParamDef| d.min, |d: &ParamDef| d.max] {
             if extra.is_none() && g == 0 {
                 // Horizon 200 at a 0.5 s period is a long build; all-minimum cannot be built and
                 // its failing build is slow: long form only (the start-up fallback is unit-tested
