@@ -5,8 +5,8 @@
 //! Prints one line per flight so a trend is visible before any break.
 //!
 //! The fixture's QP solves have no wall-clock limit, so the clarabel clock defect (see
-//! `docs/reliability-soak.md`) shows only with `SOAK_SOLVE_FRAC=0.5` (the shell's default) or in
-//! the real-process soak (`launcher/tests/soak.rs`). `SOAK_FLIGHTS` (default 4) sets the count.
+//! `docs/reliability.md`, "200 flights in a row") shows only with a wall-clock limit,
+//! `SOAK_SOLVE_FRAC=0.5` (the default before `MPC_SOLVE_FRAC` became 0). `SOAK_FLIGHTS` (default 4) sets the count.
 
 use autopilot::core::commander::NavMode;
 use autopilot::core::geo::LocalOrigin;

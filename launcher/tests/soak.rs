@@ -5,7 +5,7 @@
 //!
 //! Before the fix, flights turned unstable after 64-69 squares: clarabel's clock kept the time of
 //! every earlier solve, so the QP time limit (`MPC_SOLVE_FRAC`) ran out before the solve started
-//! (see `docs/reliability-soak.md`; the unit test on it is `control::qp`).
+//! (see `docs/reliability.md`, "200 flights in a row"; the unit test on it is `control::qp`).
 //!
 //! Short form (the suite): `SOAK_FLIGHTS` (default 80) flights of a 3 m square that lands where
 //! it took off. It catches state carried from flight to flight; it hardly needs the QP solver

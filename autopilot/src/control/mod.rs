@@ -55,9 +55,10 @@ pub struct CascadeConfig {
     pub terminal_input_margin: [f64; 4],
     /// Use the exact unconstrained shortcut when it meets every constraint.
     pub shortcut: bool,
-    /// Solver time limit as a fraction of `ts_s`; below 1 in flight (the default 0.5 leaves half
-    /// the period for the rest of the loop). Offline runs (tests, figures) may raise it so a loaded
-    /// machine cannot turn into `MaxTime` fallbacks.
+    /// Solver wall-clock limit as a fraction of `ts_s`. The default, [`Self::NO_TIME_LIMIT`], is in
+    /// effect none (iteration caps only): in lockstep SITL the plant waits for the controller, so
+    /// a limit only makes a flight depend on the machine's load. Below 1 emulates an on-board
+    /// real-time budget (`MPC_SOLVE_FRAC`).
     pub solver_time_fraction: f64,
 }
 
@@ -67,7 +68,8 @@ impl CascadeConfig {
 
     /// The default tuning without a wall-clock limit on the solves, for offline flights (tests,
     /// figures, benchmarks): a loaded machine cannot turn a slow solve into a `MaxTime` fallback,
-    /// so the result does not depend on it. The vehicle keeps its limit (`MPC_SOLVE_FRAC`).
+    /// so the result does not depend on it. Since `MPC_SOLVE_FRAC` defaults to 0 this is the
+    /// default too; the name says why a flight needs it.
     pub fn offline() -> Self {
         Self {
             solver_time_fraction: Self::NO_TIME_LIMIT,
@@ -125,7 +127,7 @@ impl Default for CascadeConfig {
             observer_poles_xy: [0.5, 0.55, 0.6, 0.65, 0.7],
             terminal_input_margin: [0.0, 0.0, 0.1, 0.0],
             shortcut: true,
-            solver_time_fraction: 0.5,
+            solver_time_fraction: Self::NO_TIME_LIMIT,
         }
     }
 }

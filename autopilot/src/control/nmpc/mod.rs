@@ -74,8 +74,8 @@ pub struct NmpcConfig {
     pub iterative_refinement: bool,
     /// Solver iteration cap.
     pub max_iter: u32,
-    /// Solver wall-time limit per QP, s; must be below the period. `None` only for offline
-    /// evaluation (tests, figures): the result then does not depend on the machine's load.
+    /// Solver wall-time limit per QP, s; must be below the period. `None` (the default, as
+    /// `MPC_SOLVE_FRAC` 0): iteration caps only, so a flight does not depend on the machine's load.
     pub time_limit_s: Option<f64>,
     /// Solver feasibility and gap tolerance. 1e-4 by default: along the letters it takes 2.6
     /// interior-point iterations per step instead of 3.6 at 1e-6, and the flights' errors change
@@ -116,7 +116,7 @@ impl Default for NmpcConfig {
             slew_constraints: false,
             iterative_refinement: false,
             max_iter: 50,
-            time_limit_s: Some(0.05),
+            time_limit_s: None,
             tolerance: 1e-4,
         }
     }
