@@ -234,7 +234,9 @@ async fn a_flood_of_weight_changes_costs_a_few_rebuilds() {
     c.wait_heartbeat(Duration::from_secs(10)).await.unwrap();
     let before = threads_of(pid);
     let n = 1000;
-    for k in 0..n {
+    // The flood itself, fire and forget: a few of these may be dropped by a full receive buffer,
+    // which changes nothing (each is superseded by the next); the last one goes with an answer.
+    for k in 0..n - 1 {
         let m = MavMessage::PARAM_SET(PARAM_SET_DATA {
             param_value: 100.0 + k as f32,
             target_system: 1,
@@ -248,6 +250,9 @@ async fn a_flood_of_weight_changes_costs_a_few_rebuilds() {
         }
     }
     let last = 100.0 + (n - 1) as f32;
+    c.param_set("MPC_QX_VEL", last, MavParamType::MAV_PARAM_TYPE_REAL32)
+        .await
+        .unwrap();
     let mut most_threads = 0;
     // Wait for the rebuild of the last value (each build reports its running number).
     let built = c

@@ -53,8 +53,9 @@ async fn every_socket(sitl: &Sitl, seed: u64) -> Vec<Target> {
         ("autopilot gcs link", sitl.autopilot_gcs, 255),
         // Posing as the plant (its system id) from another address: the autopilot ignores it.
         ("autopilot plant socket", sitl.autopilot_plant, 200),
-        // Another system id: the plant's link is locked to the autopilot's and never moves.
-        ("plant link", sitl.plant_link, 77),
+        // The autopilot's own system id from a foreign address (issue 10, point 5): the plant's
+        // link is locked to the autopilot's address and system id and never moves.
+        ("plant link", sitl.plant_link, 1),
         ("plant sim-control", sitl.sim_control, 245),
     ];
     let mut out = vec![];
@@ -89,9 +90,9 @@ async fn storm(targets: &mut [Target], total: u64, rate_hz: f64) {
                 }
             }
         } else if i % 16 == 15 {
-            // Gentle enough that no receive buffer overflows on a loaded machine: a datagram
-            // the kernel drops on the plant link freezes lockstep until point 1 of issue 10
-            // (lockstep that survives loss) is in; then this pause can go.
+            // Gentle enough that no receive buffer overflows on a loaded machine, so every frame
+            // sent is a frame the processes had to handle (a datagram the kernel drops on the
+            // plant link would only cost a lockstep re-send now, but it would not be an attack).
             tokio::time::sleep(Duration::from_millis(1)).await;
         }
         if (i + 1) % step == 0 && rate_hz == 0.0 {
