@@ -61,6 +61,13 @@ def sim(make_sim) -> S.Sim:
     return make_sim()
 
 
+@pytest.fixture
+def paced_sim(make_sim) -> S.Sim:
+    """One vehicle in lockstep paced at 4x real time: for clients that stream on their wall clock
+    (MAVSDK's offboard setpoints at 20 Hz), judged by PX4's freshness rule on vehicle time."""
+    return make_sim(realtime=True, speed=4.0)
+
+
 @pytest.hookimpl(hookwrapper=True, tryfirst=True)
 def pytest_runtest_makereport(item, call):
     outcome = yield

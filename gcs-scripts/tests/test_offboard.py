@@ -15,7 +15,8 @@ from mpc_gcs.offboard_mavsdk import fly
 from mpc_gcs.tester import Tester
 
 
-def test_offboard_goto_velocity_stop_and_offboard_land(sim):
+def test_offboard_goto_velocity_stop_and_offboard_land(paced_sim):
+    sim = paced_sim
     goto = (3.0, 2.0, -3.0)  # NED
     refusal = {}
 
@@ -57,9 +58,10 @@ def test_offboard_goto_velocity_stop_and_offboard_land(sim):
     assert truth["landed"][-1] == 1.0 and abs(truth["z"][-1]) < 0.05
 
 
-def test_offboard_body_velocity_and_global_position(sim):
+def test_offboard_body_velocity_and_global_position(paced_sim):
     """MAVSDK's set_velocity_body (BODY_NED, rotated by the attitude) and set_position_global
     (GLOBAL_RELATIVE_ALT_INT, the shared projection), judged on the truth log."""
+    sim = paced_sim
     from mavsdk.asyncio.plugins.offboard import (
         OffboardAsync,
         PositionGlobalYaw,
@@ -115,8 +117,9 @@ def test_offboard_body_velocity_and_global_position(sim):
     assert closest < 0.3, f"the global goto came within {closest:.3f} m"
 
 
-def test_the_shipped_offboard_script_flies_its_goto(sim):
+def test_the_shipped_offboard_script_flies_its_goto(paced_sim):
     """The README's `gcs-scripts/offboard_mavsdk.py` as a user runs it, judged on the truth log."""
+    sim = paced_sim
     script = Path(__file__).resolve().parents[1] / "offboard_mavsdk.py"
     r = subprocess.run(
         [sys.executable, str(script), "--url", sim.mavsdk_url, "--north", "2", "--east", "-1", "--alt", "2.5"],

@@ -1,5 +1,8 @@
 //! OFFBOARD over real processes, driven the way MAVSDK's offboard plugin drives PX4: setpoints
 //! streamed at 20 Hz (wall clock) as SET_POSITION_TARGET_LOCAL_NED with MAVSDK's type masks,
+//! against a plant paced by the wall clock (PX4's freshness rule is on vehicle time, so the
+//! stream stays fresh only while the simulation runs at most `COM_OF_LOSS_T` / 0.05 s = 20 times
+//! real time; `PACED` keeps it well inside that),
 //! DO_SET_MODE 6 to start, then PX4's `test_multicopter_offboard.cpp` checks: goto within
 //! 0.3 m (judged on the plant's truth log), a velocity setpoint, and the loss failsafe. Bad
 //! input (foreign target system, unsupported frames, attitude targets, NaN) never starts it.
@@ -16,6 +19,9 @@ fn programs() -> (Program, Program) {
         Program::new(exe, &["autopilot"]),
     )
 }
+
+/// Lockstep paced at this many times real time.
+const PACED: &[&str] = &["--realtime", "--speed", "4"];
 
 /// MAVSDK's masks (offboard_impl.cpp): position (+yaw), velocity (+yaw).
 const POSITION_NED: u16 = 0x0df8;
@@ -95,7 +101,9 @@ async fn set_mode(c: &Client, main: f32) -> MavResult {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn offboard_goto_velocity_loss_failsafe_against_truth() {
     let (p, a) = programs();
-    let mut sitl = Sitl::start(SitlOptions::new(p, a)).await.expect("start");
+    let mut o = SitlOptions::new(p, a);
+    o.plant_args = PACED.iter().map(|s| s.to_string()).collect();
+    let mut sitl = Sitl::start(o).await.expect("start");
     let c = sitl.mavsdk_client().unwrap();
     c.wait_heartbeat(Duration::from_secs(10)).await.unwrap();
     c.wait_until(60.0, Duration::from_secs(20), "armable", |c| {
@@ -267,8 +275,7 @@ async fn offboard_goto_velocity_loss_failsafe_against_truth() {
 
     // Stop there (a position setpoint), then the stream stops: after COM_OF_LOSS_T the failsafe
     // holds (PX4's default COM_OBL_RC_ACT 0; without sticks that is a position hold), with a
-    // critical STATUSTEXT. In lockstep the loss shows after COM_OF_LOSS_T of wall time too (the
-    // stream is wall-clock paced), i.e. many seconds of vehicle time: hence the budget.
+    // critical STATUSTEXT, COM_OF_LOSS_T of vehicle time after the last setpoint.
     let stop_at = [3.0f32, e0 + 5.0, -3.0];
     let stop = setpoint(
         target,
@@ -293,7 +300,13 @@ async fn offboard_goto_velocity_loss_failsafe_against_truth() {
     )
     .await
     .unwrap();
-    let speed = (c.vehicle_time_s().unwrap() - v0) / w0.elapsed().as_secs_f64();
+    let lost_after_s = c.vehicle_time_s().unwrap() - v0;
+    let speed = lost_after_s / w0.elapsed().as_secs_f64();
+    // PX4's rule, on vehicle time: the loss shows COM_OF_LOSS_T (1 s) after the last setpoint.
+    assert!(
+        (0.8..3.0).contains(&lost_after_s),
+        "the loss showed {lost_after_s:.2} s of vehicle time after the stream stopped"
+    );
     assert!(
         c.texts().concat().contains("offboard setpoints lost"),
         "{:?}",
@@ -338,6 +351,6 @@ async fn offboard_goto_velocity_loss_failsafe_against_truth() {
         "the velocity setpoint moved it east: max x {xmax:.2}"
     );
     eprintln!(
-        "offboard: goto reached in {t_reach:.1} s vehicle time, settled {settled:.3} m, truth closest {closest:.3} m; lockstep ran {speed:.0}x real time while the stream was lost"
+        "offboard: goto reached in {t_reach:.1} s vehicle time, settled {settled:.3} m, truth closest {closest:.3} m; loss after {lost_after_s:.2} s vehicle time, paced at {speed:.1}x real time"
     );
 }

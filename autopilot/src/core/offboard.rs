@@ -14,8 +14,8 @@
 //!
 //! Where we differ, because the MPC tracks positions: acceleration-only setpoints are refused
 //! (accelerations alongside a position or velocity are ignored), NaN in a selected field refuses
-//! the message instead of silently dropping the axis, and the freshness is also measured on the
-//! wall clock (see [`Stream::fresh`]).
+//! the message instead of silently dropping the axis. Freshness is PX4's rule on vehicle time
+//! (see [`Stream::fresh`]).
 
 use crate::control::RefPoint;
 use crate::core::geo::wrap_pi;
@@ -476,26 +476,17 @@ pub fn resolve(c: &Command, euler_rad: &Vector3<f64>) -> Setpoint {
     }
 }
 
-/// Times a setpoint arrived or a check runs: vehicle time, and the wall clock when a shell
-/// runs one.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Clock {
-    /// Vehicle time, s.
-    pub vehicle_s: f64,
-    /// Wall time, s (None in-process, without a shell).
-    pub wall_s: Option<f64>,
-}
-
 /// The newest valid setpoint and when it came.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Stream {
-    last: Option<(Setpoint, Clock)>,
+    /// The setpoint and its arrival, vehicle time, s.
+    last: Option<(Setpoint, f64)>,
 }
 
 impl Stream {
     /// Take a valid setpoint.
-    pub fn accept(&mut self, sp: Setpoint, at: Clock) {
-        self.last = Some((sp, at));
+    pub fn accept(&mut self, sp: Setpoint, at_s: f64) {
+        self.last = Some((sp, at_s));
     }
 
     /// The newest setpoint.
@@ -503,20 +494,13 @@ impl Stream {
         self.last.as_ref().map(|(s, _)| s)
     }
 
-    /// PX4: fresh while `now < stamp + COM_OF_LOSS_T`, on the vehicle clock. Clients stream on
-    /// their wall clock (MAVSDK: 20 Hz) while a lockstep run goes many times faster than real
-    /// time; so the stream is lost only when the setpoint is that old on *both* clocks. In real
-    /// time the two agree; in process (no wall clock) it is PX4's rule exactly.
-    pub fn fresh(&self, now: Clock, loss_t_s: f64) -> bool {
-        let Some((_, at)) = self.last else {
-            return false;
-        };
-        let vehicle_fresh = now.vehicle_s < at.vehicle_s + loss_t_s;
-        let wall_fresh = match (now.wall_s, at.wall_s) {
-            (Some(n), Some(a)) => n < a + loss_t_s,
-            _ => false,
-        };
-        vehicle_fresh || wall_fresh
+    /// PX4: fresh while `now < stamp + COM_OF_LOSS_T`, on the vehicle clock (PX4's clock, which
+    /// in lockstep SITL is simulated time). A client streaming on its wall clock (MAVSDK: 20 Hz)
+    /// keeps the stream fresh while the simulation runs at most `COM_OF_LOSS_T` / 0.05 s times
+    /// real time: `mpc-sitl sim` runs in real time, and paced lockstep (`--realtime --speed F`)
+    /// never runs ahead of the autopilot.
+    pub fn fresh(&self, now_s: f64, loss_t_s: f64) -> bool {
+        self.last.is_some_and(|(_, at_s)| now_s < at_s + loss_t_s)
     }
 
     /// Forget the stream (disarm).
@@ -816,38 +800,20 @@ mod tests {
     }
 
     #[test]
-    fn freshness_on_vehicle_time_with_the_wall_clock_as_a_second_witness() {
+    fn freshness_is_px4s_rule_on_vehicle_time() {
         let sp = resolve(
             &parse_local(&local(frame::LOCAL_NED, POSITION_NED)).unwrap(),
             &Vector3::zeros(),
         );
         let mut s = Stream::default();
-        let t = |v: f64, w: Option<f64>| Clock {
-            vehicle_s: v,
-            wall_s: w,
-        };
-        assert!(!s.fresh(t(0.0, None), 1.0), "no setpoint yet");
-        s.accept(sp, t(10.0, None));
-        assert!(s.fresh(t(10.0, None), 1.0));
-        assert!(s.fresh(t(10.99, None), 1.0));
-        assert!(
-            !s.fresh(t(11.0, None), 1.0),
-            "PX4: stale at stamp + COM_OF_LOSS_T"
-        );
-        assert!(!s.fresh(t(10.5, None), 0.5));
-        // Lockstep at 40x: 0.05 s of wall time between two client sends is 2 s of vehicle time.
-        s.accept(sp, t(20.0, Some(100.0)));
-        assert!(
-            s.fresh(t(22.0, Some(100.05)), 1.0),
-            "fresh on the wall clock"
-        );
-        assert!(
-            s.fresh(t(20.5, Some(103.0)), 1.0),
-            "fresh on the vehicle clock (paused sim)"
-        );
-        assert!(!s.fresh(t(60.0, Some(101.0)), 1.0), "stale on both clocks");
+        assert!(!s.fresh(0.0, 1.0), "no setpoint yet");
+        s.accept(sp, 10.0);
+        assert!(s.fresh(10.0, 1.0));
+        assert!(s.fresh(10.99, 1.0));
+        assert!(!s.fresh(11.0, 1.0), "PX4: stale at stamp + COM_OF_LOSS_T");
+        assert!(!s.fresh(10.5, 0.5));
         s.clear();
-        assert!(!s.fresh(t(20.0, Some(100.0)), 1.0));
+        assert!(!s.fresh(10.0, 1.0));
     }
 
     fn lim() -> Limits {

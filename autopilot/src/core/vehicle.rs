@@ -14,7 +14,7 @@ use crate::core::mission::exec::{Finish, Frame, MissionExec};
 use crate::core::mission::item::ItemPos;
 use crate::core::mission::{self, ItemError, MissionStore, RawItem, ValidationLimits};
 use crate::core::nav::{land_target, stop_at, NavConfig, NavInput, Rtl};
-use crate::core::offboard::{self, Clock, Setpoint, Stream};
+use crate::core::offboard::{self, Setpoint, Stream};
 use crate::core::planner::{Limits, Planner, Target};
 use crate::params::ParamTable;
 use nalgebra::Vector3;
@@ -177,7 +177,6 @@ pub struct Vehicle {
     pending_takeoff_alt: Option<f64>,
     pending_reposition: Option<Target>,
     offboard: Stream,
-    wall_s: Option<f64>,
     /// Test hook: the next control step panics inside the controller.
     #[cfg(test)]
     inject_panic: bool,
@@ -219,7 +218,6 @@ impl Vehicle {
             pending_takeoff_alt: None,
             pending_reposition: None,
             offboard: Stream::default(),
-            wall_s: None,
             #[cfg(test)]
             inject_panic: false,
         };
@@ -475,19 +473,6 @@ impl Vehicle {
 
     // ---- offboard ----------------------------------------------------------------------------
 
-    /// The shell's wall clock, s (a second witness for the offboard stream's freshness; see
-    /// [`offboard::Stream::fresh`]). Without a shell it is never set.
-    pub fn set_wall_clock(&mut self, wall_s: f64) {
-        self.wall_s = Some(wall_s);
-    }
-
-    fn clock(&self) -> Clock {
-        Clock {
-            vehicle_s: self.now_s,
-            wall_s: self.wall_s,
-        }
-    }
-
     /// A valid offboard setpoint (already parsed and checked at the boundary). Body velocities
     /// are rotated with the attitude now, as PX4 does on arrival.
     pub fn offboard_setpoint(&mut self, c: &offboard::Command) {
@@ -496,13 +481,13 @@ impl Vehicle {
             .map(|x| Vector3::new(x[ix::ROLL], x[ix::PITCH], x[ix::YAW]))
             .unwrap_or_else(Vector3::zeros);
         let sp = offboard::resolve(c, &euler);
-        self.offboard.accept(sp, self.clock());
+        self.offboard.accept(sp, self.now_s);
     }
 
     /// A valid setpoint arrived within `COM_OF_LOSS_T` (what OFFBOARD needs to start and stay).
     pub fn offboard_signal(&self) -> bool {
         self.offboard
-            .fresh(self.clock(), self.params.get("COM_OF_LOSS_T"))
+            .fresh(self.now_s, self.params.get("COM_OF_LOSS_T"))
     }
 
     /// The newest offboard setpoint (local ENU), if any.
@@ -1017,13 +1002,9 @@ impl Vehicle {
                 if inp.pos_enu_m.z - inp.home_enu_m.z > LAND_ALT_M {
                     *airborne = true;
                 }
-                let clock = Clock {
-                    vehicle_s: self.now_s,
-                    wall_s: self.wall_s,
-                };
                 let loss_t = self.params.get("COM_OF_LOSS_T");
                 match self.offboard.latest().copied() {
-                    Some(sp) if self.offboard.fresh(clock, loss_t) => {
+                    Some(sp) if self.offboard.fresh(self.now_s, loss_t) => {
                         if let Some(p) = sp.full_position() {
                             let floor = inp.home_enu_m.z - offboard::BELOW_GROUND_M;
                             let to = Vector3::new(p.x, p.y, p.z.max(floor));

@@ -507,7 +507,6 @@ impl Shell {
                 .step(dt, self.v.armed(), self.v.actuators().sum());
         }
         self.last_state_usec = Some(s.time_usec);
-        self.v.set_wall_clock(now);
         if self.v.on_state(s.time_usec as f64 * 1e-6, s.x) {
             let t = Instant::now();
             self.v.control_step();
@@ -564,7 +563,6 @@ impl Shell {
 
     fn on_gcs(&mut self, link: usize, buf: &[u8], from: SocketAddr) {
         let now = now_s(self.t0);
-        self.v.set_wall_clock(now);
         self.sync_signing_clock();
         for inb in wire::parse_datagram_keyed(buf, self.signing.key()) {
             // Once signing is on, only what passes here reaches the vehicle (dropped: counted and
@@ -906,7 +904,6 @@ impl Shell {
 
     fn on_tick(&mut self) {
         let now = now_s(self.t0);
-        self.v.set_wall_clock(now);
         self.sync_signing_clock();
         let tel = self.telemetry_clock.advance(now, None);
         self.publish(tel);
