@@ -250,9 +250,22 @@ async fn a_flood_of_weight_changes_costs_a_few_rebuilds() {
         }
     }
     let last = 100.0 + (n - 1) as f32;
-    c.param_set("MPC_QX_VEL", last, MavParamType::MAV_PARAM_TYPE_REAL32)
-        .await
-        .unwrap();
+    // The vehicle works through the flood (each accepted change is persisted), so the answer we
+    // get may be the echo of an earlier flood value, and our datagram may meet a full receive
+    // buffer: set it until the vehicle echoes the last value itself (wall-clock safety net).
+    let mut echoed = None;
+    let give_up = std::time::Instant::now() + Duration::from_secs(120);
+    while std::time::Instant::now() < give_up {
+        let (v, _) = c
+            .param_set("MPC_QX_VEL", last, MavParamType::MAV_PARAM_TYPE_REAL32)
+            .await
+            .unwrap();
+        echoed = Some(v);
+        if v == last {
+            break;
+        }
+    }
+    assert_eq!(echoed, Some(last), "the last value of the flood was taken");
     let mut most_threads = 0;
     // Wait for the rebuild of the last value (each build reports its running number).
     let built = c
