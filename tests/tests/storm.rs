@@ -6,9 +6,11 @@
 //! not grown.
 //!
 //! Short form in the suite: 10^5 frames. Long form: `STORM_FRAMES=1000000 STORM_SEED=7 cargo test
-//! -p sitl-tests --test storm -- --nocapture`. The 3 000 frames/s measurement of lockstep and real
-//! time speed is `#[ignore]`d (it measures wall time): `cargo test --release -p sitl-tests --test
-//! storm -- --ignored --nocapture` (`STORM_RATE`, `STORM_WINDOW_S` to change it).
+//! -p sitl-tests --test storm -- --nocapture`. The 3 000 frames/s storm on the GCS links runs in
+//! the suite with 2 s windows and asserts counts only (threads, memory, the vehicle still flying
+//! and time still advancing); it prints the speeds, which are measured, not asserted. The
+//! measurement of docs/reliability.md: `STORM_WINDOW_S=10 cargo test --release -p sitl-tests
+//! --test storm storm_3000 -- --nocapture` (`STORM_RATE` to change the rate).
 
 use mavlink::dialects::common::*;
 use quad_model::geo::GeoPoint;
@@ -314,14 +316,14 @@ async fn speed_over(
     ((v1 - v0) / (w1 - w0).as_secs_f64(), cpu1 - cpu0)
 }
 
-/// Measures (prints, asserts nothing about time): lockstep and real-time speed in a hover, with
-/// and without a garbage storm of `STORM_RATE` (3 000) frames/s on the two GCS links; the
-/// autopilot's CPU, memory and threads.
+/// A hover under a garbage storm of `STORM_RATE` (3 000) frames/s on the two GCS links, in
+/// lockstep and in real time: the autopilot's threads do not grow, its memory stays bounded, the
+/// vehicle keeps its hover and vehicle time keeps advancing. Prints (asserts nothing about time)
+/// the speed with and without the storm and the autopilot's CPU.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-#[ignore = "measures wall-clock speed; run on demand with --ignored --nocapture"]
 async fn storm_3000_fps_on_the_gcs_links_speed_and_memory() {
     let rate = env_u64("STORM_RATE", 3000) as f64;
-    let window = Duration::from_secs(env_u64("STORM_WINDOW_S", 10));
+    let window = Duration::from_secs(env_u64("STORM_WINDOW_S", 2));
     for realtime in [false, true] {
         let (p, a) = programs();
         let mut o = SitlOptions::new(p, a);
@@ -355,7 +357,7 @@ async fn storm_3000_fps_on_the_gcs_links_speed_and_memory() {
         let mut targets = every_socket(&sitl, 11).await;
         targets.truncate(2); // the two GCS links
         for t in &mut targets {
-            // The links are open (issue 10 point 6): a valid LAND from anyone lands it. Keep the
+            // Without a signing key the links are open: a valid LAND from anyone lands it. Keep the
             // hover, so both windows measure the same work.
             t.gen = Garbage::new(11 + t.to.port() as u64, 245).inert();
         }
@@ -380,8 +382,14 @@ async fn storm_3000_fps_on_the_gcs_links_speed_and_memory() {
             st1.1,
             c.texts().len() - texts0,
         );
-        // (In lockstep the windows are many vehicle minutes: the battery may have landed it.)
-        println!("armed at the end: {}", c.armed());
+        assert!(sent > 0, "the storm was sent");
+        assert!(st1.1 <= st0.1, "threads {} -> {}", st0.1, st1.1);
+        assert!(st1.0 <= 2 * st0.0.max(1), "VmRSS {} -> {} kB", st0.0, st1.0);
+        assert!(stormy > 0.0, "vehicle time stood still under the storm");
+        assert!(
+            c.armed() && c.px4_mode() == Some((4, 3)),
+            "the hover survived the storm"
+        );
         sitl.stop().await;
     }
 }
