@@ -4,9 +4,10 @@
 
 pub mod procfs;
 
-use mavlink::dialects::common::MavCmd;
+use mavlink::dialects::common::{MavCmd, MavMessage, MavParamType, MissionState};
 use quad_model::geo::GeoPoint;
-use sitl_harness::Item;
+use sitl_harness::{Client, Item};
+use std::time::Duration;
 
 /// A waypoint `east_m`, `north_m` from home at `alt_m` above it.
 pub fn wp(
@@ -43,4 +44,57 @@ pub fn square_mission(home: &GeoPoint) -> (Vec<Item>, Vec<(f64, f64, f64)>) {
         items,
         vec![(8.0, 0.0, 3.0), (8.0, 8.0, 3.0), (0.0, 8.0, 4.0)],
     )
+}
+
+/// Fly [`square_mission`] as the end-to-end test does: takeoff to 3 m and Hold, upload and read
+/// back byte-exact, start, wait until complete and disarmed, every item reached in order.
+/// Returns the waypoints' ENU offsets for the truth checks ([`closest_approach_m`]).
+pub async fn fly_square(c: &Client, home: &GeoPoint) -> Vec<(f64, f64, f64)> {
+    c.param_set("MIS_TAKEOFF_ALT", 3.0, MavParamType::MAV_PARAM_TYPE_REAL32)
+        .await
+        .unwrap();
+    c.arm().await.expect("arm");
+    c.takeoff().await.expect("takeoff");
+    c.wait_until(
+        60.0,
+        Duration::from_secs(60),
+        "takeoff to 3 m and hold",
+        |c| c.px4_mode() == Some((4, 3)) && c.relative_alt_m().map(|a| a > 2.6).unwrap_or(false),
+    )
+    .await
+    .unwrap();
+    // Upload, read back byte-exact, start via DO_SET_MODE 4/4 (what MAVSDK's start_mission sends).
+    let (items, wps) = square_mission(home);
+    c.upload_mission(&items)
+        .await
+        .unwrap()
+        .expect("mission accepted");
+    let back = c.download_mission().await.unwrap();
+    assert_eq!(back, items, "download returns the items as uploaded");
+    c.start_mission().await.expect("start mission");
+    c.wait_until(400.0, Duration::from_secs(180), "mission complete and disarmed", |c| {
+        let done = matches!(c.latest(42), Some(MavMessage::MISSION_CURRENT(m)) if m.mission_state == MissionState::MISSION_STATE_COMPLETE);
+        done && !c.armed()
+    })
+    .await
+    .unwrap();
+    assert_eq!(
+        c.reached(),
+        vec![0, 1, 2, 3, 4],
+        "MISSION_ITEM_REACHED for every item, in order"
+    );
+    wps
+}
+
+/// The truth log's closest approach to the ENU point `(e, n, alt)`, m.
+pub fn closest_approach_m(
+    t: &[sitl_plant::truth_log::TruthSample],
+    (e, n, alt): (f64, f64, f64),
+) -> f64 {
+    t.iter()
+        .map(|s| {
+            let p = s.pos_enu_m;
+            ((p[0] - e).powi(2) + (p[1] - n).powi(2) + (p[2] - alt).powi(2)).sqrt()
+        })
+        .fold(f64::INFINITY, f64::min)
 }

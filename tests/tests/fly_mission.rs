@@ -69,41 +69,8 @@ async fn arm_takeoff_mission_rtl_land_against_truth() {
         .await;
     assert!(caps.map(|c| c & 4 != 0).unwrap_or(false) || c.latest(148).is_some());
 
-    // Arm, take off to MIS_TAKEOFF_ALT, hold.
-    c.param_set("MIS_TAKEOFF_ALT", 3.0, MavParamType::MAV_PARAM_TYPE_REAL32)
-        .await
-        .unwrap();
-    c.arm().await.expect("arm");
-    c.takeoff().await.expect("takeoff");
-    c.wait_until(
-        60.0,
-        Duration::from_secs(60),
-        "takeoff to 3 m and hold",
-        |c| c.px4_mode() == Some((4, 3)) && c.relative_alt_m().map(|a| a > 2.6).unwrap_or(false),
-    )
-    .await
-    .unwrap();
-
-    // Upload, read back byte-exact, start via DO_SET_MODE 4/4 (what MAVSDK's start_mission sends).
-    let (items, wps) = sitl_tests::square_mission(&home);
-    c.upload_mission(&items)
-        .await
-        .unwrap()
-        .expect("mission accepted");
-    let back = c.download_mission().await.unwrap();
-    assert_eq!(back, items, "download returns the items as uploaded");
-    c.start_mission().await.expect("start mission");
-    c.wait_until(400.0, Duration::from_secs(120), "mission complete and disarmed", |c| {
-        let done = matches!(c.latest(42), Some(MavMessage::MISSION_CURRENT(m)) if m.mission_state == MissionState::MISSION_STATE_COMPLETE);
-        done && !c.armed()
-    })
-    .await
-    .unwrap();
-    assert_eq!(
-        c.reached(),
-        vec![0, 1, 2, 3, 4],
-        "MISSION_ITEM_REACHED for every item, in order"
-    );
+    // Arm, take off to MIS_TAKEOFF_ALT, hold; fly the square; every item reached.
+    let wps = sitl_tests::fly_square(&c, &home).await;
     match c.latest(245) {
         Some(MavMessage::EXTENDED_SYS_STATE(e)) => {
             assert_eq!(e.landed_state, MavLandedState::MAV_LANDED_STATE_ON_GROUND)
@@ -117,13 +84,11 @@ async fn arm_takeoff_mission_rtl_land_against_truth() {
     assert!(t.len() > 1000, "truth rows {}", t.len());
     let axis = |k: usize| -> Vec<f64> { t.iter().map(|s| s.pos_enu_m[k]).collect() };
     let (x, y, z) = (axis(0), axis(1), axis(2));
-    for (e, n, alt) in wps {
-        let closest = (0..t.len())
-            .map(|i| ((x[i] - e).powi(2) + (y[i] - n).powi(2) + (z[i] - alt).powi(2)).sqrt())
-            .fold(f64::INFINITY, f64::min);
+    for w in wps {
+        let closest = sitl_tests::closest_approach_m(&t, w);
         assert!(
             closest < 1.6,
-            "truth passed {closest:.2} m from waypoint ({e}, {n}, {alt})"
+            "truth passed {closest:.2} m from waypoint {w:?}"
         );
     }
     // It tracks the mission: the square spans 0..8 m, corners included (PX4 checks a 5 m corridor).

@@ -234,45 +234,13 @@ async fn storm_on_every_socket_then_fly_a_mission() {
 
     // Then it flies the mission of the end-to-end test.
     c.set_mode(4, 3).await.unwrap();
-    c.param_set("MIS_TAKEOFF_ALT", 3.0, MavParamType::MAV_PARAM_TYPE_REAL32)
-        .await
-        .unwrap();
-    c.arm().await.expect("arm after the storm");
-    c.takeoff().await.unwrap();
-    c.wait_until(60.0, Duration::from_secs(60), "at 3 m in Hold", |c| {
-        c.px4_mode() == Some((4, 3)) && c.relative_alt_m().map(|a| a > 2.6).unwrap_or(false)
-    })
-    .await
-    .unwrap();
-    let (items, wps) = sitl_tests::square_mission(&home);
-    c.upload_mission(&items)
-        .await
-        .unwrap()
-        .expect("mission accepted");
-    assert_eq!(c.download_mission().await.unwrap(), items);
-    c.start_mission().await.expect("start mission");
-    c.wait_until(400.0, Duration::from_secs(180), "mission complete and disarmed", |c| {
-        let done = matches!(c.latest(42), Some(MavMessage::MISSION_CURRENT(m)) if m.mission_state == MissionState::MISSION_STATE_COMPLETE);
-        done && !c.armed()
-    })
-    .await
-    .unwrap();
-    assert_eq!(c.reached(), vec![0, 1, 2, 3, 4]);
+    let wps = sitl_tests::fly_square(&c, &home).await;
 
     // The plant's truth: as good as the end-to-end flight without a storm (fly_mission.rs).
     let t = truth_log::read(&sitl.stop().await).unwrap();
-    for (e, n, alt) in wps {
-        let closest = t
-            .iter()
-            .map(|s| {
-                let p = s.pos_enu_m;
-                ((p[0] - e).powi(2) + (p[1] - n).powi(2) + (p[2] - alt).powi(2)).sqrt()
-            })
-            .fold(f64::INFINITY, f64::min);
-        assert!(
-            closest < 1.6,
-            "passed {closest:.2} m from ({e}, {n}, {alt})"
-        );
+    for w in wps {
+        let closest = sitl_tests::closest_approach_m(&t, w);
+        assert!(closest < 1.6, "passed {closest:.2} m from {w:?}");
     }
     let zmax = t.iter().map(|s| s.pos_enu_m[2]).fold(0.0, f64::max);
     assert!(
