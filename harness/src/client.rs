@@ -427,6 +427,17 @@ impl Client {
         }
     }
 
+    /// Wait until the latest SYS_STATUS reports the pre-arm checks healthy
+    /// (`MAV_SYS_STATUS_PREARM_CHECK`), as MAVSDK's `health_all_ok` does before a script arms:
+    /// in real time the controller's start-up build takes wall seconds in which arming is refused.
+    pub async fn wait_armable(&self, vehicle_s: f64, wall: Duration) -> Result<(), ClientError> {
+        self.wait_until(vehicle_s, wall, "armable (SYS_STATUS PREARM_CHECK)", |c| {
+            matches!(c.latest(<SYS_STATUS_DATA as mavlink::MessageData>::ID), Some(MavMessage::SYS_STATUS(s))
+                if s.onboard_control_sensors_health.contains(MavSysStatusSensor::MAV_SYS_STATUS_PREARM_CHECK))
+        })
+        .await
+    }
+
     /// Armed, per the latest HEARTBEAT.
     pub fn armed(&self) -> bool {
         matches!(self.latest(0), Some(MavMessage::HEARTBEAT(h)) if h.base_mode.bits() & 128 != 0)

@@ -106,12 +106,7 @@ async fn offboard_goto_velocity_loss_failsafe_against_truth() {
     let mut sitl = Sitl::start(o).await.expect("start");
     let c = sitl.mavsdk_client().unwrap();
     c.wait_heartbeat(Duration::from_secs(10)).await.unwrap();
-    c.wait_until(60.0, Duration::from_secs(20), "armable", |c| {
-        matches!(c.latest(1), Some(MavMessage::SYS_STATUS(s))
-            if s.onboard_control_sensors_health.bits() & 268435456 != 0)
-    })
-    .await
-    .unwrap();
+    c.wait_armable(60.0, Duration::from_secs(20)).await.unwrap();
 
     // AUTOPILOT_VERSION advertises SET_POSITION_TARGET_LOCAL_NED (128) and GLOBAL_INT (256).
     let mut rx = c.subscribe();

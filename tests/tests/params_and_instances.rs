@@ -92,7 +92,7 @@ async fn two_instances_side_by_side() {
     assert_eq!((sys_a, sys_b), (2, 3));
     // Both fly independently.
     for c in [&ca, &cb] {
-        c.wait_until(60.0, Duration::from_secs(20), "armable", |c| matches!(c.latest(1), Some(MavMessage::SYS_STATUS(s)) if s.onboard_control_sensors_health.bits() & 268435456 != 0)).await.unwrap();
+        c.wait_armable(60.0, Duration::from_secs(20)).await.unwrap();
         c.arm().await.unwrap();
         c.takeoff().await.unwrap();
     }

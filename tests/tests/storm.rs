@@ -314,6 +314,7 @@ async fn storm_3000_fps_on_the_gcs_links_speed_and_memory() {
         )
         .await
         .unwrap();
+        c.wait_armable(60.0, Duration::from_secs(60)).await.unwrap();
         c.arm().await.expect("arm");
         c.takeoff().await.unwrap();
         c.wait_until(60.0, Duration::from_secs(120), "hover at 3 m", |c| {
