@@ -61,6 +61,7 @@ pub async fn run(program: PathBuf, a: BenchArgs) -> Result<BenchResult, String> 
             truth_log: a.out.join(format!("truth-{i}.csv")),
             timeout_vehicle_s: 400.0,
             progress: false,
+            paused_start: true,
         };
         let rec = fly(&program, &opts)
             .await

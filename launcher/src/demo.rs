@@ -251,6 +251,7 @@ pub async fn run(program: PathBuf, a: DemoArgs) -> Result<DemoSummary, String> {
         truth_log: a.out.join("truth.csv"),
         timeout_vehicle_s: a.timeout_s,
         progress: true,
+        paused_start: !a.realtime,
     };
     println!(
         "mpc-sitl demo: plant + autopilot in {}, flying {}",

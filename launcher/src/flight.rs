@@ -6,7 +6,9 @@ use crate::mission_file::{self, MissionItem};
 use mavlink::dialects::common::{MavCmd, MavFrame, MavMessage};
 use num_traits::FromPrimitive;
 use quad_model::geo::GeoPoint;
+use sitl_harness::sim_control::set;
 use sitl_harness::{Client, Item, Program, Sitl, SitlOptions};
+use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
@@ -29,6 +31,9 @@ pub struct FlightOptions {
     pub timeout_vehicle_s: f64,
     /// Print a status line about once per wall second.
     pub progress: bool,
+    /// Start the plant paused, give every command at vehicle time 0 and then resume it: the
+    /// flight does not depend on the wall clock and its truth log is the same on every run.
+    pub paused_start: bool,
 }
 
 /// What one flight produced.
@@ -73,6 +78,9 @@ pub enum FlightError {
     /// A mission item has a frame or command the wire does not know.
     #[error("mission item {0}: unknown frame or command")]
     BadItem(usize),
+    /// The paused plant did not confirm SIM_PAUSE 0.
+    #[error("the plant did not resume (SIM_PAUSE 0 unanswered)")]
+    Resume,
 }
 
 fn to_wire(items: &[MissionItem]) -> Result<Vec<Item>, FlightError> {
@@ -111,13 +119,16 @@ pub async fn fly(program: &PathBuf, opts: &FlightOptions) -> Result<FlightRecord
         Program::new(program, &["autopilot"]),
     );
     sitl_opts.plant_args = opts.plant_args.clone();
+    if opts.paused_start {
+        sitl_opts.plant_args.push("--paused".into());
+    }
     sitl_opts.autopilot_args = opts.autopilot_args.clone();
     sitl_opts.truth_log = Some(opts.truth_log.clone());
     let mut sitl = Sitl::start(sitl_opts).await?;
     let client = sitl
         .mavsdk_client()
         .expect("a fresh Sitl has its MAVSDK socket");
-    let result = fly_on(&client, opts).await;
+    let result = fly_on(&client, opts, opts.paused_start.then_some(sitl.sim_control)).await;
     drop(client);
     let truth_log = sitl.stop().await;
     result.map(|mut r| {
@@ -128,9 +139,14 @@ pub async fn fly(program: &PathBuf, opts: &FlightOptions) -> Result<FlightRecord
 
 /// Fly one mission on a running pair (`client` on its MAVSDK link): upload, wait until armable,
 /// arm, start, follow it until the vehicle has landed and disarmed. `opts.plant_args`,
-/// `autopilot_args` and `truth_log` belong to the processes and are not used here. Several flights
-/// in a row on one pair go through here too (the soak test).
-pub async fn fly_on(client: &Client, opts: &FlightOptions) -> Result<FlightRecord, FlightError> {
+/// `autopilot_args`, `truth_log` and `paused_start` belong to the processes and are not used here;
+/// `resume`, the plant's sim-control address, resumes a paused plant once the mission has started.
+/// Several flights in a row on one pair go through here too (the soak test).
+pub async fn fly_on(
+    client: &Client,
+    opts: &FlightOptions,
+    resume: Option<SocketAddr>,
+) -> Result<FlightRecord, FlightError> {
     let mut rx = client.subscribe();
     client.wait_heartbeat(Duration::from_secs(30)).await?;
     let h = client.home().await?;
@@ -148,11 +164,7 @@ pub async fn fly_on(client: &Client, opts: &FlightOptions) -> Result<FlightRecor
         return Err(FlightError::Upload(format!("{r:?}")));
     }
     // Pre-arm checks need the plant link and a state estimate: wait until the vehicle says armable.
-    client
-        .wait_until(60.0, Duration::from_secs(60), "vehicle armable", |c| {
-            matches!(c.latest(1), Some(MavMessage::SYS_STATUS(s)) if s.onboard_control_sensors_health.bits() & (1 << 28) != 0)
-        })
-        .await?;
+    client.wait_armable(60.0, Duration::from_secs(60)).await?;
     // Every controller step's solve time: NAMED_VALUE_FLOAT at twice the control rate.
     client
         .command_ok(
@@ -162,6 +174,11 @@ pub async fn fly_on(client: &Client, opts: &FlightOptions) -> Result<FlightRecor
         .await?;
     client.arm().await?;
     client.start_mission().await?;
+    if let Some(addr) = resume {
+        if set(addr, "SIM_PAUSE", 0.0, Duration::from_secs(10)).await != Some(0.0) {
+            return Err(FlightError::Resume);
+        }
+    }
     let wall0 = Instant::now();
     let t0 = client.vehicle_time_s().unwrap_or(0.0);
     let mut rec = FlightRecord {

@@ -71,3 +71,115 @@ fn demo_with_the_nmpc_and_a_payload_estimates_the_mass_and_keeps_the_path() {
     assert!((get("mass_true_kg") - 1.14).abs() < 1e-9, "{summary}");
     assert!((get("mass_est_kg") - 1.14).abs() < 0.05, "{summary}");
 }
+
+/// The golden-flight tier: the demo's four flights (linear and nonlinear MPC, with and without
+/// the seed's 1.1 kg payload at 20 s) start paused and have no wall-clock solver limit
+/// (`MPC_SOLVE_FRAC` 0, the default), so their truth logs are the same on every run and machine.
+/// Each is compared bit for bit, from take-off to the disarm, with the flight recorded in
+/// `tests/golden/` (a hash of the whole log, and every 50th row to show where a difference starts).
+/// A change that alters a flight, even in the last digit, fails here; if it is meant to, regenerate
+/// with `UPDATE_GOLDEN=1 cargo test -p mpc-sitl --test demo golden` and say why in the commit.
+mod golden {
+    use super::demo;
+    use std::path::PathBuf;
+
+    /// Every 50th row (2 Hz) is kept in the golden file.
+    const KEEP_EVERY: usize = 50;
+
+    /// The truth log's rows from the start to the first one where the vehicle, after flying, is
+    /// landed with all four rotors stopped (the disarm); the plant's free-running tail after it
+    /// depends on when the processes are stopped.
+    fn until_disarm(truth: &str) -> Vec<&str> {
+        let mut lines = truth.lines();
+        let header: Vec<&str> = lines.next().expect("a header").split(',').collect();
+        let col = |n: &str| header.iter().position(|h| *h == n).expect(n);
+        let (landed, u) = (col("landed"), [col("u1"), col("u2"), col("u3"), col("u4")]);
+        let mut rows = Vec::new();
+        let mut flew = false;
+        for line in lines {
+            rows.push(line);
+            let f: Vec<&str> = line.split(',').collect();
+            flew |= f[landed] == "0";
+            if flew && f[landed] == "1" && u.iter().all(|&i| f[i].parse::<f64>() == Ok(0.0)) {
+                return rows;
+            }
+        }
+        panic!("the truth log ends before the vehicle landed and disarmed");
+    }
+
+    /// FNV-1a, 64 bit, of the rows joined by newlines.
+    fn fnv1a(rows: &[&str]) -> u64 {
+        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+        for b in rows.join("\n").bytes() {
+            h = (h ^ b as u64).wrapping_mul(0x0100_0000_01b3);
+        }
+        h
+    }
+
+    fn check(name: &str, args: &[&str]) {
+        let (_, out) = demo(&format!("golden-{name}"), args);
+        let truth = std::fs::read_to_string(out.join("truth.csv")).expect("truth log");
+        let rows = until_disarm(&truth);
+        let head = format!("# fnv1a64 {:016x} rows {}", fnv1a(&rows), rows.len());
+        let kept: Vec<&str> = rows.iter().step_by(KEEP_EVERY).copied().collect();
+        let path =
+            PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(format!("tests/golden/{name}.csv"));
+        if std::env::var_os("UPDATE_GOLDEN").is_some() {
+            std::fs::create_dir_all(path.parent().unwrap()).unwrap();
+            std::fs::write(&path, format!("{head}\n{}\n", kept.join("\n"))).unwrap();
+            return;
+        }
+        let golden =
+            std::fs::read_to_string(&path).expect("golden file (UPDATE_GOLDEN=1 writes it)");
+        let mut g = golden.lines();
+        let g_head = g.next().unwrap_or_default();
+        if g_head != head {
+            let first = g.zip(&kept).position(|(a, b)| a != *b).map_or(
+                "only after the last kept row".to_string(),
+                |i| {
+                    format!(
+                        "by row {} (t = {})",
+                        i * KEEP_EVERY,
+                        kept[i].split(',').next().unwrap()
+                    )
+                },
+            );
+            panic!(
+                "{name}: the flight differs from the golden one {first}: {head} against {g_head}"
+            );
+        }
+    }
+
+    #[test]
+    fn golden_linear() {
+        check("linear", &[]);
+    }
+
+    #[test]
+    fn golden_nonlinear() {
+        check("nonlinear", &["--controller", "nonlinear"]);
+    }
+
+    #[test]
+    fn golden_linear_payload() {
+        check(
+            "linear_payload",
+            &["--payload-kg", "1.1", "--payload-at", "20"],
+        );
+    }
+
+    #[test]
+    fn golden_nonlinear_payload() {
+        check(
+            "nonlinear_payload",
+            &[
+                "--controller",
+                "nonlinear",
+                "--payload-kg",
+                "1.1",
+                "--payload-at",
+                "20",
+            ],
+        );
+    }
+}

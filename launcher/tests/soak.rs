@@ -132,11 +132,12 @@ async fn every_flight_of_a_long_run_flies_like_the_first() {
         truth_log: sitl.truth_log().to_path_buf(),
         timeout_vehicle_s: 300.0,
         progress: false,
+        paused_start: false,
     };
     let wall0 = std::time::Instant::now();
     let mut recs = Vec::with_capacity(n);
     for k in 1..=n {
-        let rec = match fly_on(&client, &opts).await {
+        let rec = match fly_on(&client, &opts, None).await {
             Ok(r) => r,
             Err(e) => panic!("flight {k} of {n} failed: {e}"),
         };
