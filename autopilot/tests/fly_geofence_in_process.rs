@@ -56,7 +56,7 @@ fn texts(notes: &[Note]) -> Vec<String> {
     notes
         .iter()
         .filter_map(|n| match n {
-            Note::Text { text, .. } => Some(text.clone()),
+            Note::Text(t) => Some(t.text.clone()),
             _ => None,
         })
         .collect()

@@ -6,6 +6,7 @@ use autopilot::core::commander::{NavMode, State};
 use autopilot::core::geo::LocalOrigin;
 use autopilot::core::mission::item::{cmd, frame};
 use autopilot::core::mission::RawItem;
+use autopilot::core::notice::Severity;
 use autopilot::core::vehicle::{MissionState, Note, Request};
 use autopilot::params::ParamTable;
 use nalgebra::Vector3;
@@ -220,7 +221,7 @@ fn plant_link_loss_stops_commanding() {
     assert!(
         v.take_notes()
             .iter()
-            .any(|n| matches!(n, Note::Text { severity: 2, .. })),
+            .any(|n| matches!(n, Note::Text(t) if t.severity == Severity::Critical)),
         "critical STATUSTEXT"
     );
     assert!(
@@ -251,7 +252,7 @@ fn weight_change_in_flight_rebuilds_off_the_loop_and_keeps_flying() {
         .take_notes()
         .iter()
         .chain(notes.iter())
-        .any(|n| matches!(n, Note::Text { text, .. } if text.contains("rebuilt"))));
+        .any(|n| matches!(n, Note::Text(t) if t.text.contains("rebuilt"))));
 }
 
 #[test]

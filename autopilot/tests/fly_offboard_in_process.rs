@@ -4,6 +4,7 @@
 //! 2 m; plus the stream-loss failsafe. Setpoints are fed at MAVSDK's 20 Hz of vehicle time.
 
 use autopilot::core::commander::{Denied, NavMode, State};
+use autopilot::core::notice::Severity;
 use autopilot::core::offboard::{frame, mask, parse_local, Command, LocalFields};
 use autopilot::core::vehicle::{Note, Request, Vehicle};
 use nalgebra::Vector3;
@@ -214,7 +215,7 @@ fn offboard_loss_fails_safe_to_hold_or_land() {
         assert_eq!(v.state(), want);
         assert!(
             notes.iter().any(
-                |n| matches!(n, Note::Text { severity: 2, text } if text.contains("offboard"))
+                |n| matches!(n, Note::Text(t) if t.severity == Severity::Critical && t.text.contains("offboard"))
             ),
             "{notes:?}"
         );

@@ -153,7 +153,7 @@ pub async fn fly_on(
     let home = GeoPoint {
         lat_deg: h.latitude as f64 * 1e-7,
         lon_deg: h.longitude as f64 * 1e-7,
-        alt_m: h.altitude as f64 * 1e-3,
+        alt_amsl_m: h.altitude as f64 * 1e-3,
     };
     let items = match &opts.mission {
         Some(items) => items.clone(),
@@ -277,7 +277,7 @@ fn status_line(
             let p = GeoPoint {
                 lat_deg: g.lat as f64 * 1e-7,
                 lon_deg: g.lon as f64 * 1e-7,
-                alt_m: g.alt as f64 * 1e-3,
+                alt_amsl_m: g.alt as f64 * 1e-3,
             };
             Some(p.to_local_enu(home))
         }

@@ -51,7 +51,7 @@ impl MissionItem {
         let g = GeoPoint {
             lat_deg: self.x as f64 * 1e-7,
             lon_deg: self.y as f64 * 1e-7,
-            alt_m: home.alt_m + self.z as f64,
+            alt_amsl_m: home.alt_amsl_m + self.z as f64,
         };
         g.to_local_enu(home)
     }

@@ -17,7 +17,7 @@ pub struct GeoPoint {
     /// Longitude, degrees east.
     pub lon_deg: f64,
     /// Altitude above mean sea level, m.
-    pub alt_m: f64,
+    pub alt_amsl_m: f64,
 }
 
 impl GeoPoint {
@@ -25,7 +25,7 @@ impl GeoPoint {
     pub const EPFL: GeoPoint = GeoPoint {
         lat_deg: 46.5191,
         lon_deg: 6.5668,
-        alt_m: 400.0,
+        alt_amsl_m: 400.0,
     };
 
     /// ENU offset of `self` from `home`, m.
@@ -34,7 +34,7 @@ impl GeoPoint {
         let east = (self.lon_deg - home.lon_deg).to_radians()
             * EARTH_RADIUS_M
             * home.lat_deg.to_radians().cos();
-        Vector3::new(east, north, self.alt_m - home.alt_m)
+        Vector3::new(east, north, self.alt_amsl_m - home.alt_amsl_m)
     }
 
     /// The point at ENU offset `enu_m` from `home`.
@@ -43,7 +43,7 @@ impl GeoPoint {
             lat_deg: home.lat_deg + (enu_m[1] / EARTH_RADIUS_M).to_degrees(),
             lon_deg: home.lon_deg
                 + (enu_m[0] / (EARTH_RADIUS_M * home.lat_deg.to_radians().cos())).to_degrees(),
-            alt_m: home.alt_m + enu_m[2],
+            alt_amsl_m: home.alt_amsl_m + enu_m[2],
         }
     }
 }

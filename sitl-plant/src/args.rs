@@ -217,7 +217,7 @@ fn parse_home(s: &str) -> Result<GeoPoint, String> {
     Ok(GeoPoint {
         lat_deg,
         lon_deg,
-        alt_m,
+        alt_amsl_m: alt_m,
     })
 }
 
@@ -254,7 +254,7 @@ mod tests {
         ]);
         assert_eq!(a.bias, -0.1);
         assert_eq!(a.wind_n, Vector3::new(-1.5, 2.0, 0.0));
-        assert_eq!(a.home.alt_m, 500.0);
+        assert_eq!(a.home.alt_amsl_m, 500.0);
         assert!(a.validate().is_ok());
         assert!(Args::try_parse_from(["sitl-plant", "--wind-n", "1,2"]).is_err());
         assert!(Args::try_parse_from(["sitl-plant", "--home", "nan,1,2"]).is_err());

@@ -65,7 +65,7 @@ impl StateReport {
             yawspeed: ned.rates_frd_rad_s[2] as f32,
             lat: (geo.lat_deg * 1e7).round() as i32, // deg -> degE7
             lon: (geo.lon_deg * 1e7).round() as i32, // deg -> degE7
-            alt: (geo.alt_m * 1000.0).round() as i32, // m -> mm
+            alt: (geo.alt_amsl_m * 1000.0).round() as i32, // m -> mm
             vx: (vel_enu[1] * 100.0).round() as i16, // north, m/s -> cm/s
             vy: (vel_enu[0] * 100.0).round() as i16, // east, m/s -> cm/s
             vz: (-vel_enu[2] * 100.0).round() as i16, // down, m/s -> cm/s

@@ -46,7 +46,7 @@ async fn arm_takeoff_mission_rtl_land_against_truth() {
     let home = GeoPoint {
         lat_deg: h.latitude as f64 * 1e-7,
         lon_deg: h.longitude as f64 * 1e-7,
-        alt_m: h.altitude as f64 * 1e-3,
+        alt_amsl_m: h.altitude as f64 * 1e-3,
     };
 
     // AUTOPILOT_VERSION advertises MISSION_INT.

@@ -148,7 +148,7 @@ async fn home_of(c: &Client) -> GeoPoint {
     GeoPoint {
         lat_deg: h.latitude as f64 * 1e-7,
         lon_deg: h.longitude as f64 * 1e-7,
-        alt_m: h.altitude as f64 * 1e-3,
+        alt_amsl_m: h.altitude as f64 * 1e-3,
     }
 }
 

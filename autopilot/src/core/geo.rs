@@ -8,26 +8,8 @@ use nalgebra::Vector3;
 /// Mean earth radius, m (the shared one in `quad_model::geo`, so the plant's lat/lon and ours agree).
 pub const EARTH_RADIUS_M: f64 = quad_model::geo::EARTH_RADIUS_M;
 
-/// A geodetic position.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct GeoPoint {
-    /// Latitude, deg.
-    pub lat_deg: f64,
-    /// Longitude, deg.
-    pub lon_deg: f64,
-    /// Altitude above mean sea level, m.
-    pub alt_amsl_m: f64,
-}
-
-impl GeoPoint {
-    fn shared(&self) -> quad_model::geo::GeoPoint {
-        quad_model::geo::GeoPoint {
-            lat_deg: self.lat_deg,
-            lon_deg: self.lon_deg,
-            alt_m: self.alt_amsl_m,
-        }
-    }
-}
+/// The one geodetic point type of every crate (plant, autopilot, launcher, tests).
+pub use quad_model::geo::GeoPoint;
 
 /// The local frame's anchor: the geodetic point of local ENU (0, 0, 0).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -36,17 +18,12 @@ pub struct LocalOrigin(pub GeoPoint);
 impl LocalOrigin {
     /// Geodetic point -> local ENU, m (the projection every process uses: `quad_model::geo`).
     pub fn to_enu(&self, p: &GeoPoint) -> Vector3<f64> {
-        p.shared().to_local_enu(&self.0.shared())
+        p.to_local_enu(&self.0)
     }
 
     /// Local ENU, m -> geodetic point.
     pub fn to_geo(&self, enu_m: &Vector3<f64>) -> GeoPoint {
-        let g = quad_model::geo::GeoPoint::from_local_enu(&self.0.shared(), enu_m);
-        GeoPoint {
-            lat_deg: g.lat_deg,
-            lon_deg: g.lon_deg,
-            alt_amsl_m: g.alt_m,
-        }
+        GeoPoint::from_local_enu(&self.0, enu_m)
     }
 }
 

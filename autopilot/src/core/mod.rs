@@ -6,6 +6,7 @@ pub mod geo;
 pub mod geofence;
 pub mod mission;
 pub mod nav;
+pub mod notice;
 pub mod offboard;
 pub mod planner;
 pub mod vehicle;

@@ -14,6 +14,7 @@ use crate::core::mission::exec::{Finish, Frame, MissionExec};
 use crate::core::mission::item::ItemPos;
 use crate::core::mission::{self, ItemError, MissionStore, RawItem, ValidationLimits};
 use crate::core::nav::{land_target, stop_at, NavConfig, NavInput, Rtl};
+use crate::core::notice::{Notice, Severity};
 use crate::core::offboard::{self, Setpoint, Stream};
 use crate::core::planner::{Limits, Planner, Target};
 use crate::params::ParamTable;
@@ -44,12 +45,7 @@ pub enum MissionState {
 #[derive(Clone, Debug, PartialEq)]
 pub enum Note {
     /// STATUSTEXT.
-    Text {
-        /// MAV_SEVERITY (0 emergency .. 7 debug).
-        severity: u8,
-        /// Message.
-        text: String,
-    },
+    Text(Notice),
     /// MISSION_ITEM_REACHED.
     ItemReached(u16),
     /// The current item changed (MISSION_CURRENT now).
@@ -222,7 +218,7 @@ impl Vehicle {
             inject_panic: false,
         };
         for w in warnings {
-            v.note(4, w);
+            v.note(Severity::Warning, w);
         }
         if !reverted.is_empty() {
             v.notes.push(Note::ParamsReverted(reverted));
@@ -308,14 +304,14 @@ impl Vehicle {
                     .map(|&i| format!("{}={}", self.params.name(i), self.params.value(i)))
                     .collect();
                 self.note(
-                    6,
+                    Severity::Info,
                     format!("controller rebuilt #{build}: {}", what.join(" ")),
                 );
             }
             Installed::Failed { error, reverted } => {
                 let names: Vec<&str> = reverted.iter().map(|&i| self.params.name(i)).collect();
                 self.note(
-                    3,
+                    Severity::Error,
                     format!(
                         "controller rebuild failed, {} set back: {error}",
                         names.join(", ")
@@ -327,8 +323,8 @@ impl Vehicle {
         }
     }
 
-    fn note(&mut self, severity: u8, text: String) {
-        self.notes.push(Note::Text { severity, text });
+    fn note(&mut self, severity: Severity, text: String) {
+        self.notes.push(Note::Text(Notice::new(severity, text)));
     }
 
     /// Drain pending notes.
@@ -442,14 +438,17 @@ impl Vehicle {
     /// The plant link state (from the shell's wall-clock watchdog).
     pub fn set_plant_alive(&mut self, alive: bool) {
         if self.plant_alive && !alive {
-            self.note(2, "plant link lost: stopped commanding".into());
+            self.note(
+                Severity::Critical,
+                "plant link lost: stopped commanding".into(),
+            );
             if self.armed() {
                 let _ = self.apply(Event::PlantLost);
             }
             self.x = None;
         }
         if !self.plant_alive && alive {
-            self.note(6, "plant link up".into());
+            self.note(Severity::Info, "plant link up".into());
         }
         self.plant_alive = alive;
     }
@@ -458,7 +457,10 @@ impl Vehicle {
     pub fn gcs_lost(&mut self) {
         let action = GcsLossAction::from_param(self.params.get("NAV_DLL_ACT"));
         if self.state == State::Mission {
-            self.note(2, format!("ground station link lost: {action:?}"));
+            self.note(
+                Severity::Critical,
+                format!("ground station link lost: {action:?}"),
+            );
             let _ = self.apply(Event::GcsLost(action));
         }
     }
@@ -505,7 +507,7 @@ impl Vehicle {
             self.enter(old, ev);
         }
         if old_mode != self.mode {
-            self.note(6, format!("mode {:?}", self.mode));
+            self.note(Severity::Info, format!("mode {:?}", self.mode));
         }
         Ok(())
     }
@@ -557,10 +559,10 @@ impl Vehicle {
             self.last_control_s = None;
             self.touchdown_s = None;
             self.speed_override = None;
-            self.note(6, "armed".into());
+            self.note(Severity::Info, "armed".into());
         }
         if old.armed() && !self.state.armed() {
-            self.note(6, "disarmed".into());
+            self.note(Severity::Info, "disarmed".into());
         }
         let home = self.home.map(|h| h.enu_m).unwrap_or(inp.pos_enu_m);
         if old == State::Mission
@@ -624,7 +626,7 @@ impl Vehicle {
                 if let Some(i) = rally {
                     let d = to - inp.pos_enu_m;
                     self.note(
-                        6,
+                        Severity::Info,
                         format!(
                             "returning to rally point {i} ({:.0} m), the closest safe point",
                             (d.x * d.x + d.y * d.y).sqrt()
@@ -794,9 +796,12 @@ impl Vehicle {
         self.notes.push(Note::CurrentChanged);
         if self.state == State::Mission {
             if let Err(e) = self.apply(Event::MissionDoneInAir) {
-                self.note(4, e.to_string());
+                self.note(Severity::Warning, e.to_string());
             }
-            self.note(4, "mission cleared in flight: holding position".into());
+            self.note(
+                Severity::Warning,
+                "mission cleared in flight: holding position".into(),
+            );
         }
     }
 
@@ -900,10 +905,13 @@ impl Vehicle {
             Action::Terminate => Some(Event::Disarm { force: true }),
             _ => None,
         };
-        self.note(2, format!("geofence breached: {b}; GF_ACTION {action:?}"));
+        self.note(
+            Severity::Critical,
+            format!("geofence breached: {b}; GF_ACTION {action:?}"),
+        );
         if let Some(ev) = ev {
             if let Err(e) = self.apply(ev) {
-                self.note(4, e.to_string());
+                self.note(Severity::Warning, e.to_string());
             }
         }
     }
@@ -959,7 +967,7 @@ impl Vehicle {
                 enu_m: Vector3::new(x[ix::X], x[ix::Y], x[ix::Z]),
                 yaw_rad: x[ix::YAW],
             });
-            self.note(6, "home set".into());
+            self.note(Severity::Info, "home set".into());
         }
         // Land detector.
         let home_z = self.home.map(|h| h.enu_m.z).unwrap_or(0.0);
@@ -1026,12 +1034,9 @@ impl Vehicle {
                     _ => {
                         let action =
                             OffboardLossAction::from_param(self.params.get("COM_OBL_RC_ACT"));
-                        self.notes.push(Note::Text {
-                            severity: 2,
-                            text: format!(
+                        self.notes.push(Note::Text(Notice::new(Severity::Critical, format!(
                                 "offboard setpoints lost for {loss_t:.1} s (COM_OF_LOSS_T): failsafe {action:?}"
-                            ),
-                        });
+                            ))));
                         events.push(Event::OffboardLost(action));
                     }
                 }
@@ -1078,19 +1083,17 @@ impl Vehicle {
                     Some(Finish::Hold) if self.state == State::Mission => {
                         self.mission_state = MissionState::Complete;
                         self.mission_current = self.mission.len().saturating_sub(1) as u16;
-                        self.notes.push(Note::Text {
-                            severity: 6,
-                            text: "mission complete".into(),
-                        });
+                        self.notes
+                            .push(Note::Text(Notice::new(Severity::Info, "mission complete")));
                         events.push(Event::MissionDoneInAir);
                     }
                     Some(Finish::Landed) if self.state == State::Mission => {
                         self.mission_state = MissionState::Complete;
                         self.mission_current = self.mission.len().saturating_sub(1) as u16;
-                        self.notes.push(Note::Text {
-                            severity: 6,
-                            text: "mission complete, landed".into(),
-                        });
+                        self.notes.push(Note::Text(Notice::new(
+                            Severity::Info,
+                            "mission complete, landed",
+                        )));
                         events.push(Event::TouchedDown);
                     }
                     _ => {}
@@ -1107,7 +1110,7 @@ impl Vehicle {
         }
         for ev in events {
             if let Err(e) = self.apply(ev) {
-                self.note(4, e.to_string());
+                self.note(Severity::Warning, e.to_string());
             }
         }
         if !self.armed() {
@@ -1189,7 +1192,7 @@ impl Vehicle {
             self.stats.fallbacks += 1;
             if self.stats.fallbacks == 1 || self.stats.fallbacks.is_multiple_of(100) {
                 self.note(
-                    4,
+                    Severity::Warning,
                     format!("controller fallback used ({} steps)", self.stats.fallbacks),
                 );
             }
@@ -1215,7 +1218,7 @@ impl Vehicle {
         self.ctl.rebuild_fresh();
         if self.stats.panics == 1 || self.stats.panics.is_multiple_of(100) {
             self.note(
-                2,
+                Severity::Critical,
                 format!(
                     "controller panicked ({why}); trim thrust, rebuilding it ({} panics)",
                     self.stats.panics
@@ -1298,7 +1301,7 @@ mod panic_tests {
         let notes = v.take_notes();
         assert!(
             notes.iter().any(
-                |n| matches!(n, Note::Text { severity: 2, text } if text.contains("panicked"))
+                |n| matches!(n, Note::Text(t) if t.severity == Severity::Critical && t.text.contains("panicked"))
             ),
             "{notes:?}"
         );

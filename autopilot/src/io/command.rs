@@ -5,6 +5,7 @@
 //! (arming an armed vehicle, a takeoff already climbing, the mode we are in).
 
 use crate::core::commander::{Denied, NavMode};
+use crate::core::notice::{Notice, Severity};
 use crate::core::vehicle::{Request, Vehicle};
 use crate::io::telemetry::RateTable;
 use mavlink::dialects::common::*;
@@ -75,7 +76,7 @@ pub struct Reply {
     /// Messages to send after the ACK.
     pub follow: Vec<Follow>,
     /// STATUSTEXT (severity, text).
-    pub text: Option<(u8, String)>,
+    pub text: Option<Notice>,
 }
 
 fn ok() -> Reply {
@@ -90,7 +91,7 @@ fn refuse(result: MavResult, why: impl Into<String>) -> Reply {
     Reply {
         result,
         follow: vec![],
-        text: Some((4, why.into())),
+        text: Some(Notice::new(Severity::Warning, why)),
     }
 }
 
@@ -314,7 +315,10 @@ fn request_message(v: &Vehicle, c: &Cmd) -> Reply {
         id => Reply {
             result: MavResult::MAV_RESULT_UNSUPPORTED,
             follow: vec![],
-            text: Some((6, format!("REQUEST_MESSAGE {id} not supported"))),
+            text: Some(Notice::new(
+                Severity::Info,
+                format!("REQUEST_MESSAGE {id} not supported"),
+            )),
         },
     }
 }
@@ -337,7 +341,10 @@ fn set_message_interval(rates: &mut RateTable, now_s: f64, c: &Cmd) -> Reply {
         Err(_) => Reply {
             result: MavResult::MAV_RESULT_UNSUPPORTED,
             follow: vec![],
-            text: Some((6, format!("message {id} is not streamed"))),
+            text: Some(Notice::new(
+                Severity::Info,
+                format!("message {id} is not streamed"),
+            )),
         },
     }
 }

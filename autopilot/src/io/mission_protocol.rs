@@ -12,6 +12,7 @@
 use crate::core::geofence;
 use crate::core::mission::item::ItemError;
 use crate::core::mission::RawItem;
+use crate::core::notice::{Notice, Severity};
 use crate::core::vehicle::Vehicle;
 use crate::io::wire::Unparsed;
 use mavlink::dialects::common::*;
@@ -130,7 +131,7 @@ pub enum Out {
         mission_type: u8,
     },
     /// STATUSTEXT to everyone.
-    Text(u8, String),
+    Text(Notice),
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -284,10 +285,10 @@ impl MissionProtocol {
         match msg {
             MavMessage::MISSION_COUNT(m) => {
                 let Some(kind) = Kind::of(m.mission_type) else {
-                    out.push(Out::Text(
-                        4,
+                    out.push(Out::Text(Notice::new(
+                        Severity::Warning,
                         format!("upload of mission type {:?} not supported", m.mission_type),
-                    ));
+                    )));
                     out.push(ack(
                         peer,
                         MavMissionResult::MAV_MISSION_UNSUPPORTED,
@@ -322,14 +323,14 @@ impl MissionProtocol {
                     return Some(out);
                 }
                 if m.count > MAX_ITEMS {
-                    out.push(Out::Text(
-                        3,
+                    out.push(Out::Text(Notice::new(
+                        Severity::Error,
                         format!(
                             "{} refused: {} items, at most {MAX_ITEMS}",
                             kind.name(),
                             m.count
                         ),
-                    ));
+                    )));
                     out.push(ack(
                         peer,
                         MavMissionResult::MAV_MISSION_NO_SPACE,
@@ -389,13 +390,13 @@ impl MissionProtocol {
             MavMessage::MISSION_ACK(m) => match &self.xfer {
                 Xfer::Download { peer: p, .. } if *p == peer => self.xfer = Xfer::Idle,
                 Xfer::Upload { peer: p, .. } if *p == peer => {
-                    out.push(Out::Text(
-                        4,
+                    out.push(Out::Text(Notice::new(
+                        Severity::Warning,
                         format!(
                             "mission upload cancelled by the ground station ({:?})",
                             m.mavtype
                         ),
-                    ));
+                    )));
                     self.xfer = Xfer::Idle;
                 }
                 _ => {}
@@ -419,14 +420,14 @@ impl MissionProtocol {
             }
             MavMessage::MISSION_SET_CURRENT(m) => {
                 if !v.set_current(m.seq) {
-                    out.push(Out::Text(
-                        4,
+                    out.push(Out::Text(Notice::new(
+                        Severity::Warning,
                         format!(
                             "set current {} refused: mission has {} items",
                             m.seq,
                             v.mission().len()
                         ),
-                    ));
+                    )));
                 }
                 // The shell sends MISSION_CURRENT on the vehicle's CurrentChanged note (or now).
             }
@@ -483,8 +484,8 @@ impl MissionProtocol {
         if aborted {
             self.xfer = Xfer::Idle;
         }
-        out.push(Out::Text(
-            4,
+        out.push(Out::Text(Notice::new(
+            Severity::Warning,
             format!(
                 "mission refused: {why} not supported{}",
                 if aborted {
@@ -493,7 +494,7 @@ impl MissionProtocol {
                     ""
                 }
             ),
-        ));
+        )));
         out.push(match MavMissionType::from_u8(mission_type) {
             Some(mt) => ack(peer, result, mt),
             None => Out::AckRaw {
@@ -532,10 +533,10 @@ impl MissionProtocol {
             return;
         };
         if *p != peer {
-            out.push(Out::Text(
-                4,
-                "mission upload in progress with another ground station".into(),
-            ));
+            out.push(Out::Text(Notice::new(
+                Severity::Warning,
+                "mission upload in progress with another ground station",
+            )));
             out.push(ack(peer, MavMissionResult::MAV_MISSION_DENIED, mt));
             return;
         }
@@ -549,7 +550,10 @@ impl MissionProtocol {
         }
         if let Err(e) = kind.check(v, &raw) {
             let r = result_of(&e);
-            out.push(Out::Text(3, format!("{} refused: {e}", kind.name())));
+            out.push(Out::Text(Notice::new(
+                Severity::Error,
+                format!("{} refused: {e}", kind.name()),
+            )));
             out.push(ack(peer, r, mt));
             self.last_upload = Some((peer, kind, *count, r));
             self.xfer = Xfer::Idle;
@@ -566,11 +570,17 @@ impl MissionProtocol {
         let items = std::mem::take(items);
         let r = match kind.store(v, items) {
             Ok(()) => {
-                out.push(Out::Text(6, format!("{} accepted: {n} items", kind.name())));
+                out.push(Out::Text(Notice::new(
+                    Severity::Info,
+                    format!("{} accepted: {n} items", kind.name()),
+                )));
                 MavMissionResult::MAV_MISSION_ACCEPTED
             }
             Err(e) => {
-                out.push(Out::Text(3, format!("{} refused: {e}", kind.name())));
+                out.push(Out::Text(Notice::new(
+                    Severity::Error,
+                    format!("{} refused: {e}", kind.name()),
+                )));
                 result_of(&e)
             }
         };
@@ -658,14 +668,14 @@ impl MissionProtocol {
             } => {
                 if now_s - *last_tx_s >= RETRY_S {
                     if *retries >= MAX_RETRIES {
-                        out.push(Out::Text(
-                            4,
+                        out.push(Out::Text(Notice::new(
+                            Severity::Warning,
                             format!(
                                 "{} upload timed out; stored {} unchanged",
                                 kind.name(),
                                 kind.name()
                             ),
-                        ));
+                        )));
                         out.push(ack(
                             *peer,
                             MavMissionResult::MAV_MISSION_OPERATION_CANCELLED,
@@ -858,7 +868,7 @@ mod tests {
             assert_eq!(acks(&out), vec![want], "{what}");
             assert!(
                 out.iter()
-                    .any(|o| matches!(o, Out::Text(_, t) if t.contains("refused"))),
+                    .any(|o| matches!(o, Out::Text(n) if n.text.contains("refused"))),
                 "{what}: STATUSTEXT says why"
             );
             assert_eq!(v.mission().id(), id, "{what}: stored mission unchanged");
@@ -1212,7 +1222,7 @@ mod tests {
             assert_eq!(acks(&out), vec![want], "{what}");
             assert!(
                 out.iter()
-                    .any(|o| matches!(o, Out::Text(_, t) if t.starts_with("geofence refused"))),
+                    .any(|o| matches!(o, Out::Text(n) if n.text.starts_with("geofence refused"))),
                 "{what}: STATUSTEXT says why: {out:?}"
             );
             assert_eq!(v.fence().id(), id, "{what}: stored fence unchanged");

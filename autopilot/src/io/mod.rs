@@ -11,6 +11,7 @@
 //!   [`signing_key_file`] keeps the key.
 //! - [`command`], [`mission_protocol`], [`param_protocol`], [`offboard`]: the microservices (pure).
 //! - [`telemetry`]: one file per stream and the per-link rate table.
+//! - [`statustext`]: a core notice as STATUSTEXT frames.
 //! - [`text_budget`]: the rate limit on STATUSTEXTs that answer ground-station traffic.
 //! - [`shell`]: the one task that owns the sockets and the vehicle.
 
@@ -23,6 +24,7 @@ pub mod plant_link;
 pub mod shell;
 pub mod signing;
 pub mod signing_key_file;
+pub mod statustext;
 pub mod telemetry;
 pub mod text_budget;
 pub mod wire;

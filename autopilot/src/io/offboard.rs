@@ -5,6 +5,7 @@
 //! message never refreshes the stream. Messages for another system never reach this file (the
 //! shell drops them, as PX4 does).
 
+use crate::core::notice::{Notice, Severity};
 use crate::core::offboard::{self, GlobalFields, LocalFields, Refusal};
 use crate::core::vehicle::Vehicle;
 use mavlink::dialects::common::*;
@@ -21,14 +22,9 @@ pub struct Offboard {
 }
 
 impl Offboard {
-    /// Handle a setpoint message at wall time `now_s`. Returns a STATUSTEXT (severity, text)
-    /// when one is due; None for messages that are not ours.
-    pub fn on_message(
-        &mut self,
-        v: &mut Vehicle,
-        msg: &MavMessage,
-        now_s: f64,
-    ) -> Option<(u8, String)> {
+    /// Handle a setpoint message at wall time `now_s`. Returns a STATUSTEXT when one is due;
+    /// None for messages that are not ours.
+    pub fn on_message(&mut self, v: &mut Vehicle, msg: &MavMessage, now_s: f64) -> Option<Notice> {
         let r = match msg {
             MavMessage::SET_POSITION_TARGET_LOCAL_NED(m) => offboard::parse_local(&local_fields(m)),
             MavMessage::SET_POSITION_TARGET_GLOBAL_INT(m) => {
@@ -45,7 +41,8 @@ impl Offboard {
             }
             Err(e) => {
                 self.refused += 1;
-                self.text_due(&e, now_s).then(|| (4, e.to_string()))
+                self.text_due(&e, now_s)
+                    .then(|| Notice::new(Severity::Warning, e.to_string()))
             }
         }
     }

@@ -15,6 +15,7 @@
 //! PARAM_VALUE of the unchanged value for clients that predate PARAM_ERROR, and a STATUSTEXT.
 
 use crate::core::controller;
+use crate::core::notice::{Notice, Severity};
 use crate::io::wire::{char_array, char_str};
 use crate::params::{ParamKind, ParamTable};
 use mavlink::dialects::common::*;
@@ -26,7 +27,7 @@ pub enum Out {
     /// Send to the requesting peer.
     Reply(MavMessage),
     /// STATUSTEXT to everyone.
-    Text(u8, String),
+    Text(Notice),
     /// The table changed: persist it.
     Changed,
 }
@@ -87,13 +88,13 @@ pub fn on_unknown_type(
         param_index: index.map(|i| i as i16).unwrap_or(-1),
         error,
     }))];
-    out.push(Out::Text(
-        4,
+    out.push(Out::Text(Notice::new(
+        Severity::Warning,
         match index {
             Some(_) => format!("PARAM_SET refused: {name}: param_type {param_type} unknown"),
             None => format!("PARAM_SET refused: unknown parameter {name:?}"),
         },
-    ));
+    )));
     out.extend(index.and_then(|i| value(t, i)).map(Out::Reply));
     out
 }
@@ -119,19 +120,19 @@ pub fn on_message(t: &mut ParamTable, armed: bool, msg: &MavMessage) -> Option<V
             };
             match idx.and_then(|i| value_msg(t, i, Encoding::Bytewise)) {
                 Some(v) => out.push(Out::Reply(v)),
-                None => out.push(Out::Text(
-                    4,
+                None => out.push(Out::Text(Notice::new(
+                    Severity::Warning,
                     format!("unknown parameter {name:?} (index {})", m.param_index),
-                )),
+                ))),
             }
         }
         MavMessage::PARAM_SET(m) => {
             let name = char_str(&m.param_id);
             let Some(i) = ParamTable::index_of(&name) else {
-                out.push(Out::Text(
-                    4,
+                out.push(Out::Text(Notice::new(
+                    Severity::Warning,
                     format!("PARAM_SET refused: unknown parameter {name:?}"),
-                ));
+                )));
                 return Some(out);
             };
             let (def, _) = t.at(i)?;
@@ -158,13 +159,16 @@ pub fn on_message(t: &mut ParamTable, armed: bool, msg: &MavMessage) -> Option<V
                     Ok(()) => out.push(Out::Changed),
                     Err(why) => {
                         t.restore(i, old);
-                        out.push(Out::Text(
-                            4,
+                        out.push(Out::Text(Notice::new(
+                            Severity::Warning,
                             format!("PARAM_SET refused: {name} = {value}: {why}"),
-                        ));
+                        )));
                     }
                 },
-                Err(e) => out.push(Out::Text(4, format!("PARAM_SET refused: {e}"))),
+                Err(e) => out.push(Out::Text(Notice::new(
+                    Severity::Warning,
+                    format!("PARAM_SET refused: {e}"),
+                ))),
             }
             out.extend(value_msg(t, i, enc).map(Out::Reply));
         }

@@ -15,7 +15,9 @@ use super::telemetry::{self, controller, heartbeat, Battery, Snapshot, STREAMS};
 use super::text_budget::{TextBudget, Verdict as TextVerdict};
 use super::wire::{self, char_array, Encoder, Identity, Inbound, Signer, Unparsed};
 use crate::core::geo::GeoPoint;
+use crate::core::notice::{Notice, Severity};
 use crate::core::vehicle::{Note, Vehicle};
+use crate::io::statustext;
 use crate::params::ParamTable;
 use mavlink::dialects::common::*;
 use mavlink::Message;
@@ -325,7 +327,7 @@ impl Shell {
         // A key is set for one named vehicle, never by broadcast (target system 0).
         if m.target_system != self.id.sysid {
             return self.reply_text(
-                4,
+                Severity::Warning,
                 "SETUP_SIGNING refused: target_system must be this vehicle",
             );
         }
@@ -335,12 +337,12 @@ impl Shell {
                 .plan_setup(m.secret_key, m.initial_timestamp, signed, self.v.armed())
             {
                 Ok(s) => s,
-                Err(e) => return self.reply_text(4, &e.to_string()),
+                Err(e) => return self.reply_text(Severity::Warning, &e.to_string()),
             };
         if let Some(f) = &self.signing_file {
             let ticks = self.signing.now_ticks().max(setup.initial_timestamp);
             if let Err(e) = signing_key_file::store(f, setup.key.as_ref(), ticks) {
-                return self.text(3, &format!("SETUP_SIGNING not applied: {e}"));
+                return self.text(Severity::Error, &format!("SETUP_SIGNING not applied: {e}"));
             }
         }
         let on = setup.key.is_some();
@@ -353,59 +355,37 @@ impl Shell {
         };
         if on {
             self.text(
-                5,
+                Severity::Notice,
                 &format!("signing on: unsigned messages are refused{persisted}"),
             );
         } else {
-            self.text(5, "signing off: every message is accepted");
+            self.text(Severity::Notice, "signing off: every message is accepted");
         }
     }
 
-    fn text(&mut self, severity: u8, text: &str) {
-        tracing::info!(severity, "{text}");
-        let sev =
-            num_traits::FromPrimitive::from_u8(severity).unwrap_or(MavSeverity::MAV_SEVERITY_INFO);
-        // STATUSTEXT holds 50 bytes; longer texts go out in numbered chunks.
-        let bytes = text.as_bytes();
-        let chunks: Vec<&[u8]> = if bytes.is_empty() {
-            vec![&[][..]]
-        } else {
-            bytes.chunks(50).collect()
-        };
-        let multi = chunks.len() > 1;
-        let id = if multi {
-            (self.t0.elapsed().as_millis() as u16).max(1)
-        } else {
-            0
-        };
-        for (i, c) in chunks.iter().enumerate() {
-            let mut b = [0u8; 50];
-            b[..c.len()].copy_from_slice(c);
-            let m = MavMessage::STATUSTEXT(STATUSTEXT_DATA {
-                severity: sev,
-                text: mavlink::types::CharArray::new(b),
-                id,
-                chunk_seq: i as u8,
-            });
+    fn text(&mut self, severity: Severity, text: &str) {
+        tracing::info!(?severity, "{text}");
+        let multi_id = self.t0.elapsed().as_millis() as u16;
+        for m in statustext::encode(&Notice::new(severity, text), multi_id) {
             self.broadcast(&m);
         }
     }
 
     /// A STATUSTEXT that answers ground-station traffic (a refusal, an upload's result): within
     /// the [`TextBudget`], so a storm of bad frames cannot turn into a storm of texts.
-    fn reply_text(&mut self, severity: u8, text: &str) {
+    fn reply_text(&mut self, severity: Severity, text: &str) {
         match self.text_budget.admit(now_s(self.t0)) {
             TextVerdict::Send { held_back } => {
                 if held_back > 0 {
                     tracing::warn!("{held_back} STATUSTEXT replies suppressed (request flood)");
                     self.text(
-                        4,
+                        Severity::Warning,
                         &format!("{held_back} replies suppressed: too many bad requests"),
                     );
                 }
                 self.text(severity, text);
             }
-            TextVerdict::Drop => tracing::debug!(severity, "STATUSTEXT suppressed: {text}"),
+            TextVerdict::Drop => tracing::debug!(?severity, "STATUSTEXT suppressed: {text}"),
         }
     }
 
@@ -422,7 +402,7 @@ impl Shell {
         }
         for n in self.v.take_notes() {
             match n {
-                Note::Text { severity, text } => self.text(severity, &text),
+                Note::Text(n) => self.text(n.severity, &n.text),
                 Note::ItemReached(seq) => self.broadcast(&MavMessage::MISSION_ITEM_REACHED(
                     MISSION_ITEM_REACHED_DATA { seq },
                 )),
@@ -585,7 +565,7 @@ impl Shell {
     fn signing_reports(&mut self, now: f64) {
         for t in self.signing.reports(now) {
             tracing::warn!("{t}");
-            self.text(4, &t);
+            self.text(Severity::Warning, &t);
         }
     }
 
@@ -637,13 +617,13 @@ impl Shell {
                     Takeover::Peer | Takeover::Moved => {
                         if self.gcs_lost_reported {
                             self.gcs_lost_reported = false;
-                            self.text(6, "ground station link regained");
+                            self.text(Severity::Info, "ground station link regained");
                         }
                     }
                     Takeover::RefusedNew => {
                         let (name, peer) = (self.links[link].name, self.links[link].remote);
                         self.text(
-                            4,
+                            Severity::Warning,
                             &format!("{name} link: ignoring {from}, {peer} is talking"),
                         );
                     }
@@ -664,7 +644,10 @@ impl Shell {
                     command::Reply {
                         result: MavResult::MAV_RESULT_DENIED,
                         follow: vec![],
-                        text: Some((4, "SET_MODE: only PX4 custom modes".into())),
+                        text: Some(Notice::new(
+                            Severity::Warning,
+                            "SET_MODE: only PX4 custom modes",
+                        )),
                     }
                 };
                 // SET_MODE is answered like a command with id 11 (as MAVSDK's ActionServer does).
@@ -674,13 +657,13 @@ impl Shell {
                     (peer.sysid, peer.compid),
                 );
                 self.links[link].send_raw(&f);
-                if let Some((s, t)) = r.text {
-                    self.reply_text(s, &t);
+                if let Some(n) = r.text {
+                    self.reply_text(n.severity, &n.text);
                 }
             }
             m if offboard::is_setpoint(m) => {
-                if let Some((sev, t)) = self.offboard.on_message(&mut self.v, m, now) {
-                    self.text(sev, &t);
+                if let Some(n) = self.offboard.on_message(&mut self.v, m, now) {
+                    self.text(n.severity, &n.text);
                 }
             }
             MavMessage::REQUEST_DATA_STREAM(m) => {
@@ -758,7 +741,7 @@ impl Shell {
                 );
                 self.links[link].send_raw(&f);
                 self.reply_text(
-                    4,
+                    Severity::Warning,
                     &format!("command {command} not supported (or a parameter has no valid value)"),
                 );
             }
@@ -787,7 +770,7 @@ impl Shell {
         for o in outs {
             match o {
                 param_protocol::Out::Reply(m) => self.links[link].send(&m),
-                param_protocol::Out::Text(s, t) => self.reply_text(s, &t),
+                param_protocol::Out::Text(n) => self.reply_text(n.severity, &n.text),
                 param_protocol::Out::Changed => self.save_params(),
             }
         }
@@ -809,7 +792,7 @@ impl Shell {
                     );
                     self.links[p.link].send_raw(&f);
                 }
-                mission_protocol::Out::Text(s, t) => self.reply_text(s, &t),
+                mission_protocol::Out::Text(n) => self.reply_text(n.severity, &n.text),
             }
         }
     }
@@ -818,7 +801,7 @@ impl Shell {
         if let Some(f) = &self.params_file {
             if let Err(e) = self.v.params.save(f) {
                 let t = e.to_string();
-                self.text(3, &t);
+                self.text(Severity::Error, &t);
             }
         }
     }
@@ -826,8 +809,8 @@ impl Shell {
     fn on_command(&mut self, link: usize, peer: Peer, c: &Cmd, now: f64) {
         let r = command::handle(&mut self.v, &mut self.links[link].rates, now, c);
         self.ack(link, peer, c.command, r.result);
-        if let Some((s, t)) = &r.text {
-            self.reply_text(*s, t);
+        if let Some(n) = &r.text {
+            self.reply_text(n.severity, &n.text);
         }
         let snap = self.snapshot();
         for f in r.follow {

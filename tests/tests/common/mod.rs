@@ -96,7 +96,7 @@ pub async fn flight_of(
     let home = GeoPoint {
         lat_deg: h.latitude as f64 * 1e-7,
         lon_deg: h.longitude as f64 * 1e-7,
-        alt_m: h.altitude as f64 * 1e-3,
+        alt_amsl_m: h.altitude as f64 * 1e-3,
     };
     c.upload_mission(&short_mission(&home))
         .await
