@@ -9,4 +9,5 @@ pub mod nav;
 pub mod notice;
 pub mod offboard;
 pub mod planner;
+pub mod time;
 pub mod vehicle;
