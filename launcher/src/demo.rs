@@ -234,7 +234,7 @@ pub fn print_summary(s: &DemoSummary) {
     println!("{:-<58}", "");
 }
 
-/// Run the demo; returns the process exit code.
+/// Run the demo: fly, print the summary, write the PNG, the truth log and (if asked) the JSON.
 pub async fn run(program: PathBuf, a: DemoArgs) -> Result<DemoSummary, String> {
     std::fs::create_dir_all(&a.out).map_err(|e| format!("creating {}: {e}", a.out.display()))?;
     let mission = match &a.mission {
