@@ -4,7 +4,8 @@
 
 use super::item::MissionItem;
 use crate::core::geo::{yaw_enu_from_heading, GeoPoint, LocalOrigin};
-use crate::core::nav::{land_target, stop_at, NavConfig, NavInput, Rtl};
+use crate::core::modes::rtl::{Rtl, RtlPhase};
+use crate::core::nav::{land_target, stop_at, NavConfig, NavInput};
 use crate::core::planner::Target;
 use nalgebra::Vector3;
 
@@ -110,7 +111,7 @@ impl MissionExec {
     /// True while landing or returning (landed state "landing" for telemetry).
     pub fn is_landing(&self) -> bool {
         matches!(self.phase, Phase::Land { .. })
-            || matches!(self.phase, Phase::Rtl(r) if matches!(r.phase, crate::core::nav::RtlPhase::Land))
+            || matches!(self.phase, Phase::Rtl(r) if matches!(r.phase, RtlPhase::Land))
     }
 
     /// The planner reports it passed the first target (a fly-through point).

@@ -1,0 +1,165 @@
+//! What the shell reads for telemetry, and the small events it reports (plant and ground-station
+//! links, offboard setpoints).
+
+use super::{ControlStats, Home, MissionState, Note, Vehicle};
+use crate::control::RefPoint;
+use crate::core::commander::{Event, LandedState, NavMode, PreArm, State};
+use crate::core::geo::{GeoPoint, LocalOrigin};
+use crate::core::mission::MissionStore;
+use crate::core::modes::Activity;
+use crate::core::notice::Severity;
+use crate::core::offboard::{self, Setpoint};
+use crate::core::planner::Planner;
+use nalgebra::Vector3;
+use quad_model::{ix, Input4, State12};
+
+impl Vehicle {
+    /// Drain pending notes.
+    pub fn take_notes(&mut self) -> Vec<Note> {
+        std::mem::take(&mut self.notes)
+    }
+
+    /// Commander state.
+    pub fn state(&self) -> State {
+        self.state
+    }
+    /// Reported mode.
+    pub fn mode(&self) -> NavMode {
+        self.mode
+    }
+    /// Armed?
+    pub fn armed(&self) -> bool {
+        self.state.armed()
+    }
+    /// Vehicle time of the last plant state, s.
+    pub fn now_s(&self) -> f64 {
+        self.now_s
+    }
+    /// The latest state estimate.
+    pub fn estimate(&self) -> Option<&State12> {
+        self.x.as_ref()
+    }
+    /// Home.
+    pub fn home(&self) -> Option<&Home> {
+        self.home.as_ref()
+    }
+    /// Local frame origin.
+    pub fn origin(&self) -> &LocalOrigin {
+        &self.origin
+    }
+    /// Re-anchor the local frame (from the plant's own lat/lon, before arming).
+    pub fn set_origin(&mut self, origin: GeoPoint) {
+        if !self.armed() {
+            self.origin = LocalOrigin(origin);
+            self.home = self.home.map(|h| h.reanchored(&self.origin));
+        }
+    }
+    /// The stored mission.
+    pub fn mission(&self) -> &MissionStore {
+        &self.mission
+    }
+    /// MISSION_CURRENT seq.
+    pub fn mission_current(&self) -> u16 {
+        match &self.activity {
+            Activity::Mission(m) => {
+                (m.current() as u16).min(self.mission.len().saturating_sub(1) as u16)
+            }
+            _ => self.mission_current,
+        }
+    }
+    /// MISSION_CURRENT mission_state.
+    pub fn mission_state(&self) -> MissionState {
+        self.mission_state
+    }
+    /// Landed state.
+    pub fn landed_state(&self) -> LandedState {
+        if self.activity.on_ground() {
+            return LandedState::OnGround;
+        }
+        self.state.landed_state(self.activity.landing())
+    }
+    /// Pre-arm checks now.
+    pub fn prearm(&self) -> PreArm {
+        PreArm {
+            plant_link_alive: self.plant_alive,
+            estimate_valid: self.x.is_some(),
+            home_set: self.home.is_some(),
+            controller_ready: self.ctl.flying().is_some(),
+            geofence_breach: self.geofence_arm_check(),
+        }
+    }
+    /// Controller internals.
+    pub fn control_stats(&self) -> ControlStats {
+        self.stats
+    }
+    /// The rotor commands now (held between control steps; zero when disarmed).
+    pub fn actuators(&self) -> Input4 {
+        if self.armed() && self.state != State::ArmedOnGround {
+            self.u
+        } else {
+            Input4::zeros()
+        }
+    }
+    /// The reference now (for logging and telemetry).
+    pub fn reference(&self) -> Option<RefPoint> {
+        self.planner.map(|p| p.ref_point())
+    }
+    /// The reference's full state now (position, velocity, yaw) for POSITION_TARGET_LOCAL_NED.
+    pub fn reference_state(&self) -> Option<Planner> {
+        self.planner
+    }
+
+    /// The plant link state (from the shell's wall-clock watchdog).
+    pub fn set_plant_alive(&mut self, alive: bool) {
+        if self.plant_alive && !alive {
+            self.note(
+                Severity::Critical,
+                "plant link lost: stopped commanding".into(),
+            );
+            if self.armed() {
+                let _ = self.apply(Event::PlantLost);
+            }
+            self.x = None;
+        }
+        if !self.plant_alive && alive {
+            self.note(Severity::Info, "plant link up".into());
+        }
+        self.plant_alive = alive;
+    }
+
+    /// Ground-station link lost (from the shell's wall-clock watchdog).
+    pub fn gcs_lost(&mut self) {
+        let action = self.cfg().gcs_loss_action;
+        if self.state == State::Mission {
+            self.note(
+                Severity::Critical,
+                format!("ground station link lost: {action:?}"),
+            );
+            let _ = self.apply(Event::GcsLost(action));
+        }
+    }
+
+    // ---- offboard ----
+
+    /// A valid offboard setpoint (already parsed and checked at the boundary). Body velocities
+    /// are rotated with the attitude now, as PX4 does on arrival.
+    pub fn offboard_setpoint(&mut self, c: &offboard::Command) {
+        let euler = self
+            .x
+            .map(|x| Vector3::new(x[ix::ROLL], x[ix::PITCH], x[ix::YAW]))
+            .unwrap_or_else(Vector3::zeros);
+        let sp = offboard::resolve(c, &euler);
+        self.offboard.accept(sp, self.now_s);
+    }
+
+    /// A valid setpoint arrived within `COM_OF_LOSS_T` (what OFFBOARD needs to start and stay).
+    pub fn offboard_signal(&self) -> bool {
+        self.offboard
+            .fresh(self.now_s, self.cfg().offboard_loss_t_s)
+    }
+
+    /// The newest offboard setpoint (local ENU), if any.
+    pub fn offboard_latest(&self) -> Option<&Setpoint> {
+        self.offboard.latest()
+    }
+}

@@ -1,0 +1,62 @@
+//! The reference the controller tracks: one control period on along the mode's targets (or by
+//! an offboard setpoint), and its preview over the horizon.
+
+use super::config::VehicleConfig;
+use super::Vehicle;
+use crate::core::modes::{Activity, Steer};
+use crate::core::nav::stop_at;
+use crate::core::offboard;
+
+impl Vehicle {
+    /// Advance the reference one period `ts` (not before the first control step) and preview
+    /// the horizon; no targets: stop where the reference is.
+    pub(super) fn advance_reference(
+        &mut self,
+        cfg: &VehicleConfig,
+        steer: Steer,
+        ground_z: f64,
+        ts: f64,
+    ) {
+        let lim = &cfg.nav.limits;
+        let n = self.ctl.flying().map(|c| c.horizon()).unwrap_or(1);
+        if self.targets.is_empty() {
+            if let Some(p) = self.planner {
+                self.targets.push(stop_at(&cfg.nav, p.pos_enu_m, None));
+            }
+        }
+        let Some(p) = self.planner.as_mut() else {
+            return;
+        };
+        let started = self.last_control_s.is_some();
+        if let Steer::Offboard(sp) = steer {
+            if started {
+                offboard::step_reference(p, &sp, lim, ground_z, ts);
+            }
+            offboard::preview_reference(p, &sp, lim, ground_z, ts, n, &mut self.refs);
+            return;
+        }
+        let yaw_rate = match steer {
+            Steer::TargetsYawRate(sp) => Some(sp),
+            _ => None,
+        };
+        if started {
+            if let Some(sp) = &yaw_rate {
+                offboard::step_yaw(p, sp, lim, ts);
+            }
+            if p.advance(&self.targets, ts) > 0 {
+                if let Activity::Mission(m) = &mut self.activity {
+                    m.on_ref_passed();
+                }
+                self.targets.remove(0);
+            }
+        }
+        p.preview(&self.targets, ts, n, &mut self.refs);
+        if let Some(sp) = &yaw_rate {
+            let mut q = *p;
+            for r in self.refs.iter_mut().skip(1) {
+                offboard::step_yaw(&mut q, sp, lim, ts);
+                r.yaw_rad = q.yaw_rad;
+            }
+        }
+    }
+}
