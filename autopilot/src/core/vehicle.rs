@@ -5,11 +5,12 @@
 //! enters the mode the new state needs and, every control period, steps that mode
 //! (`core/modes/`) and applies its output. The rest of the vehicle is beside it in
 //! `core/vehicle/`: the parameters it reads (`config.rs`), ground-station requests
-//! (`requests.rs`), stored missions, fences and rally points (`stores.rs`, `fence.rs`), the
-//! reference (`reference.rs`), the controller's life cycle (`lifecycle.rs`) and the telemetry
-//! getters (`queries.rs`).
+//! (`requests.rs`), entering a mode (`enter.rs`), stored missions, fences and rally points
+//! (`stores.rs`, `fence.rs`), the reference (`reference.rs`), the controller's life cycle
+//! (`lifecycle.rs`) and the telemetry getters (`queries.rs`).
 
 pub mod config;
+mod enter;
 mod fence;
 mod lifecycle;
 mod queries;
@@ -26,7 +27,7 @@ use crate::core::land_detector::LandDetector;
 use crate::core::mission::exec::Frame;
 use crate::core::mission::item::ItemPos;
 use crate::core::mission::MissionStore;
-use crate::core::modes::{self, Activity, Ctx};
+use crate::core::modes::{Activity, Ctx};
 use crate::core::nav::NavInput;
 use crate::core::notice::{Notice, Severity};
 use crate::core::offboard::Stream;
@@ -39,21 +40,7 @@ use quad_model::{ix, Input4, State12};
 pub use crate::core::home::Home;
 pub use lifecycle::ControlStats;
 pub use requests::Request;
-
-/// The mission's state as MISSION_CURRENT reports it.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum MissionState {
-    /// No mission stored.
-    NoMission,
-    /// Stored, not started.
-    NotStarted,
-    /// Flying it.
-    Active,
-    /// Left mission mode before the end.
-    Paused,
-    /// Done.
-    Complete,
-}
+pub use stores::MissionState;
 
 /// Something the shell should tell the ground stations.
 #[derive(Clone, Debug, PartialEq)]
@@ -321,89 +308,5 @@ impl Vehicle {
             self.planner = Some(Planner::at_rest(inp.pos_enu_m, x[ix::YAW]));
             self.land.reset();
         }
-    }
-
-    /// The mode of the commander's state now.
-    fn enter_mode(
-        &mut self,
-        cfg: &VehicleConfig,
-        inp: &NavInput,
-        ev: Event,
-        from_ground: bool,
-    ) -> Activity {
-        // Home as it is now (just moved if this event armed).
-        let home = self.home.map(|h| h.enu_m).unwrap_or(inp.pos_enu_m);
-        match self.state {
-            State::Disarmed | State::ArmedOnGround => Activity::Idle,
-            State::Landed => {
-                self.touchdown_s = Some(self.now_s);
-                match &self.activity {
-                    Activity::Mission(_) | Activity::Rtl(..) | Activity::Land(_) => {
-                        self.activity.clone()
-                    }
-                    _ => Activity::Land(modes::land::Land::enter(inp.pos_enu_m)),
-                }
-            }
-            State::Takeoff => {
-                let alt = match ev {
-                    Event::Takeoff => self.pending_takeoff_alt.take(),
-                    _ => None,
-                }
-                .unwrap_or(cfg.nav.takeoff_alt_m);
-                let xy = if from_ground {
-                    inp.pos_enu_m
-                } else {
-                    self.hold_here().pos_enu_m
-                };
-                Activity::Takeoff(modes::takeoff::Takeoff::enter(&cfg.nav, xy, home.z, alt))
-            }
-            State::Hold => {
-                let target = match ev {
-                    Event::Reposition => self
-                        .pending_reposition
-                        .take()
-                        .unwrap_or_else(|| self.hold_here()),
-                    Event::TakeoffDone => match &self.activity {
-                        Activity::Takeoff(t) => t.target(),
-                        _ => self.hold_here(),
-                    },
-                    _ => self.hold_here(),
-                };
-                Activity::Hold(modes::hold::Hold::enter(target))
-            }
-            State::Mission => {
-                let start = if self.mission_state == MissionState::Complete {
-                    0
-                } else {
-                    self.mission_current as usize
-                };
-                self.mission_state = MissionState::Active;
-                self.notes.push(Note::CurrentChanged);
-                Activity::Mission(modes::mission::Mission::enter(self.mission.len(), start))
-            }
-            State::Rtl => Activity::Rtl(self.enter_return(&cfg.nav, inp)),
-            State::Land => Activity::Land(modes::land::Land::enter(inp.pos_enu_m)),
-            State::Offboard => Activity::Offboard(modes::offboard::Offboard::enter(inp, home.z)),
-        }
-    }
-
-    /// Arming: home is where we arm; the reference and the controller start from here.
-    fn on_armed(&mut self, inp: &NavInput) {
-        let x = self.x.unwrap_or_else(State12::zeros);
-        self.home = Some(Home::at(&self.origin, inp.pos_enu_m, x[ix::YAW]));
-        self.planner = Some(Planner::at_rest(inp.pos_enu_m, x[ix::YAW]));
-        self.rearm_controller(&x);
-        self.touchdown_s = None;
-        self.speed_override = None;
-        self.note(Severity::Info, "armed".into());
-    }
-
-    /// Where a hold starts: the reference's braking point (the estimate before any reference).
-    fn hold_here(&self) -> Target {
-        let p = self.planner.unwrap_or_else(|| {
-            let x = self.x.unwrap_or_else(State12::zeros);
-            Planner::at_rest(Vector3::new(x[ix::X], x[ix::Y], x[ix::Z]), x[ix::YAW])
-        });
-        modes::hold::Hold::braking_point(&self.cfg().nav, &p)
     }
 }

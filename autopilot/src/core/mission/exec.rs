@@ -221,235 +221,42 @@ impl MissionExec {
             if self.finished.is_some() {
                 break;
             }
-            let cfg_now = self.cfg_with_speed(cfg);
+            let env = Env {
+                cfg: self.cfg_with_speed(cfg),
+                fr,
+                items,
+                inp,
+            };
             let it = items[self.current];
-            let here = self.last_pos.unwrap_or(inp.pos_enu_m);
-            match self.phase {
+            let flow = match self.phase {
                 Phase::Enter => {
-                    match it {
-                        MissionItem::ChangeSpeed { speed_m_s } => {
-                            self.speed_xy_m_s = speed_m_s;
-                            self.advance(items);
-                            continue;
-                        }
-                        MissionItem::Ignored { .. } => {
-                            self.advance(items);
-                            continue;
-                        }
-                        MissionItem::Jump { target_seq, repeat } => {
-                            let n = &mut self.jumps[self.current];
-                            if *n < repeat {
-                                *n += 1;
-                                self.reached.push(self.current as u16);
-                                self.current = target_seq as usize;
-                                self.phase = Phase::Enter;
-                            } else {
-                                self.advance(items);
-                            }
-                            continue;
-                        }
-                        MissionItem::Delay { time_s } => {
-                            self.phase = Phase::Hold {
-                                at: here,
-                                until_s: inp.now_s + time_s,
-                            };
-                            continue;
-                        }
-                        MissionItem::ReturnToLaunch => {
-                            self.phase = Phase::Rtl(Rtl::start(&cfg_now, inp));
-                            continue;
-                        }
-                        MissionItem::Land { pos, heading_rad } => {
-                            if let Some(h) = heading_rad {
-                                self.yaw_rad = Some(yaw_enu_from_heading(h));
-                            }
-                            let xy = match pos {
-                                Some(p) => fr.origin.to_enu(&p.to_geo(&fr.home)),
-                                None => here,
-                            };
-                            self.phase = Phase::Land { xy };
-                            continue;
-                        }
-                        MissionItem::Takeoff {
-                            pos,
-                            has_latlon,
-                            heading_rad,
-                        } => {
-                            if let Some(h) = heading_rad {
-                                self.yaw_rad = Some(yaw_enu_from_heading(h));
-                            }
-                            let alt = fr
-                                .origin
-                                .to_enu(&pos.to_geo(&fr.home))
-                                .z
-                                .max(inp.home_enu_m.z + 0.5);
-                            let xy = if has_latlon {
-                                fr.origin.to_enu(&pos.to_geo(&fr.home))
-                            } else {
-                                inp.pos_enu_m
-                            };
-                            self.phase = Phase::InitialClimb {
-                                to: Vector3::new(inp.pos_enu_m.x, inp.pos_enu_m.y, alt),
-                            };
-                            let _ = xy;
-                            continue;
-                        }
-                        MissionItem::Waypoint { .. }
-                        | MissionItem::LoiterTime { .. }
-                        | MissionItem::LoiterUnlimited { .. } => {
-                            if let MissionItem::Waypoint {
-                                heading_rad: Some(h),
-                                ..
-                            } = it
-                            {
-                                self.yaw_rad = Some(yaw_enu_from_heading(h));
-                            }
-                            let mut to = self.local(fr, &it).unwrap_or(here);
-                            to.z = to.z.max(inp.home_enu_m.z + 0.5);
-                            if inp.landed {
-                                let climb = (inp.home_enu_m.z + cfg.takeoff_alt_m).max(to.z);
-                                self.phase = Phase::InitialClimb {
-                                    to: Vector3::new(inp.pos_enu_m.x, inp.pos_enu_m.y, climb),
-                                };
-                                // The climb belongs to this item; after it we fly to the point.
-                                if !matches!(it, MissionItem::Takeoff { .. }) {
-                                    self.last_pos = None;
-                                }
-                            } else {
-                                self.phase = Phase::Fly { to };
-                            }
-                            continue;
-                        }
-                    }
+                    self.enter_item(&env, it);
+                    Flow::Again
                 }
-                Phase::InitialClimb { to } => {
-                    // The climb is done close to its altitude (the reference stops there exactly).
-                    if (inp.pos_enu_m.z - to.z).abs() < cfg.accept_radius_m.min(0.1) {
-                        if matches!(it, MissionItem::Takeoff { .. }) {
-                            self.last_pos = Some(to);
-                            self.advance(items);
-                        } else {
-                            let mut dest = self.local(fr, &it).unwrap_or(to);
-                            dest.z = dest.z.max(inp.home_enu_m.z + 0.5);
-                            self.phase = Phase::Fly { to: dest };
-                        }
-                        continue;
-                    }
-                    targets.push(stop_at(&cfg_now, to, self.yaw_rad));
-                    return;
+                Phase::InitialClimb { to } => self.climb(&env, it, to, targets),
+                Phase::Fly { to } => self.fly(&env, it, to, targets),
+                Phase::Hold { until_s, .. } if inp.now_s >= until_s => {
+                    self.advance(items);
+                    Flow::Again
                 }
-                Phase::Fly { to } => {
-                    let (hold_s, radius, fly_through) = match it {
-                        MissionItem::Waypoint {
-                            hold_s,
-                            accept_radius_m,
-                            ..
-                        } => (
-                            hold_s,
-                            accept_radius_m.unwrap_or(cfg.accept_radius_m),
-                            hold_s <= 0.0,
-                        ),
-                        _ => (0.0, cfg.accept_radius_m, false),
-                    };
-                    let dist = (inp.pos_enu_m - to).norm();
-                    self.min_dist_m = self.min_dist_m.min(dist);
-                    let ahead = if fly_through {
-                        self.lookahead(&cfg_now, fr, items, inp)
-                    } else {
-                        Vec::new()
-                    };
-                    let reached = if let Some(next) = ahead.first() {
-                        // Passed: within the radius, or the reference has gone on and the vehicle is
-                        // past the corner along the next leg (or clearly moving away from it).
-                        let leg = next.pos_enu_m - to;
-                        let beyond = leg.norm() > 1e-9 && (inp.pos_enu_m - to).dot(&leg) > 0.0;
-                        // The reference must have flown through the point first, so the path the
-                        // vehicle tracks goes through every corner.
-                        self.ref_passes > 0
-                            && (dist <= radius || beyond || dist > self.min_dist_m + 0.5)
-                    } else {
-                        dist <= radius && inp.vel_enu_m_s.norm() < 1.0
-                    };
-                    if reached {
-                        self.last_pos = Some(to);
-                        match it {
-                            MissionItem::LoiterUnlimited { .. } => {
-                                self.phase = Phase::HoldForever { at: to };
-                            }
-                            MissionItem::LoiterTime { time_s, .. } => {
-                                self.phase = Phase::Hold {
-                                    at: to,
-                                    until_s: inp.now_s + time_s,
-                                };
-                            }
-                            _ if hold_s > 0.0 => {
-                                self.phase = Phase::Hold {
-                                    at: to,
-                                    until_s: inp.now_s + hold_s,
-                                };
-                            }
-                            _ => self.advance(items),
-                        }
-                        continue;
-                    }
-                    let here_target = Target {
-                        pos_enu_m: to,
-                        yaw_rad: self.yaw_rad,
-                        pass_radius_m: if ahead.is_empty() { None } else { Some(radius) },
-                        limits: cfg_now.limits,
-                        follow_leg: true,
-                    };
-                    // The path from here on, minus the points the reference already passed.
-                    let skip = self.ref_passes.min(ahead.len());
-                    if skip == 0 {
-                        targets.push(here_target);
-                    }
-                    targets.extend(ahead.into_iter().skip(skip.saturating_sub(1)));
-                    return;
+                Phase::Hold { at, .. } | Phase::HoldForever { at } => {
+                    targets.push(stop_at(&env.cfg, at, self.yaw_rad));
+                    Flow::Done
                 }
-                Phase::Hold { at, until_s } => {
-                    if inp.now_s >= until_s {
-                        self.advance(items);
-                        continue;
-                    }
-                    targets.push(stop_at(&cfg_now, at, self.yaw_rad));
-                    return;
-                }
-                Phase::HoldForever { at } => {
-                    targets.push(stop_at(&cfg_now, at, self.yaw_rad));
-                    return;
-                }
-                Phase::Land { xy } => {
-                    let d = inp.pos_enu_m - xy;
-                    let over = (d.x * d.x + d.y * d.y).sqrt() < cfg.accept_radius_m;
-                    if inp.landed && over {
-                        self.reached.push(self.current as u16);
-                        self.finished = Some(Finish::Landed);
-                        self.phase = Phase::Land { xy };
-                        targets.push(land_target(&cfg_now, xy, inp.home_enu_m.z, self.yaw_rad));
-                        return;
-                    }
-                    if !over && inp.pos_enu_m.z > inp.home_enu_m.z + 0.5 {
-                        targets.push(stop_at(
-                            &cfg_now,
-                            Vector3::new(xy.x, xy.y, inp.pos_enu_m.z.max(here.z)),
-                            self.yaw_rad,
-                        ));
-                    } else {
-                        targets.push(land_target(&cfg_now, xy, inp.home_enu_m.z, self.yaw_rad));
-                    }
-                    return;
-                }
+                Phase::Land { xy } => self.land(&env, xy, targets),
                 Phase::Rtl(mut rtl) => {
-                    let t = rtl.step(&cfg_now, inp);
+                    let t = rtl.step(&env.cfg, inp);
                     self.phase = Phase::Rtl(rtl);
                     if rtl.done() {
                         self.reached.push(self.current as u16);
                         self.finished = Some(Finish::Landed);
                     }
                     targets.push(t);
-                    return;
+                    Flow::Done
                 }
+            };
+            if flow == Flow::Done {
+                return;
             }
         }
         // Finished (or a pathological loop): stay on the ground after a landing, else hold.
@@ -465,4 +272,253 @@ impl MissionExec {
         let at = self.last_pos.unwrap_or(inp.pos_enu_m);
         targets.push(stop_at(cfg, at, self.yaw_rad));
     }
+
+    /// Where the vehicle holds between items: the last point flown to, else where it is.
+    fn here(&self, inp: &NavInput) -> Vector3<f64> {
+        self.last_pos.unwrap_or(inp.pos_enu_m)
+    }
+
+    /// Start the current item: do it at once (speed, jump, ignored) or pick its first phase.
+    fn enter_item(&mut self, env: &Env, it: MissionItem) {
+        let (fr, inp) = (env.fr, env.inp);
+        match it {
+            MissionItem::ChangeSpeed { speed_m_s } => {
+                self.speed_xy_m_s = speed_m_s;
+                self.advance(env.items);
+            }
+            MissionItem::Ignored { .. } => self.advance(env.items),
+            MissionItem::Jump { target_seq, repeat } => {
+                let n = &mut self.jumps[self.current];
+                // (The target is inside the mission: validation refuses any other.)
+                if *n < repeat && (target_seq as usize) < env.items.len() {
+                    *n += 1;
+                    self.reached.push(self.current as u16);
+                    self.current = target_seq as usize;
+                    self.phase = Phase::Enter;
+                } else {
+                    self.advance(env.items);
+                }
+            }
+            MissionItem::Delay { time_s } => {
+                self.phase = Phase::Hold {
+                    at: self.here(inp),
+                    until_s: inp.now_s + time_s,
+                };
+            }
+            MissionItem::ReturnToLaunch => self.phase = Phase::Rtl(Rtl::start(&env.cfg, inp)),
+            MissionItem::Land { pos, heading_rad } => {
+                if let Some(h) = heading_rad {
+                    self.yaw_rad = Some(yaw_enu_from_heading(h));
+                }
+                let xy = match pos {
+                    Some(p) => fr.origin.to_enu(&p.to_geo(&fr.home)),
+                    None => self.here(inp),
+                };
+                self.phase = Phase::Land { xy };
+            }
+            MissionItem::Takeoff {
+                pos, heading_rad, ..
+            } => {
+                if let Some(h) = heading_rad {
+                    self.yaw_rad = Some(yaw_enu_from_heading(h));
+                }
+                // Straight up first, as PX4 does (its lat/lon, if any, once at the altitude).
+                let alt = fr
+                    .origin
+                    .to_enu(&pos.to_geo(&fr.home))
+                    .z
+                    .max(inp.home_enu_m.z + 0.5);
+                self.phase = Phase::InitialClimb {
+                    to: Vector3::new(inp.pos_enu_m.x, inp.pos_enu_m.y, alt),
+                };
+            }
+            MissionItem::Waypoint { .. }
+            | MissionItem::LoiterTime { .. }
+            | MissionItem::LoiterUnlimited { .. } => self.enter_point(env, it),
+        }
+    }
+
+    /// A point to fly to; from the ground, climb first.
+    fn enter_point(&mut self, env: &Env, it: MissionItem) {
+        let inp = env.inp;
+        if let MissionItem::Waypoint {
+            heading_rad: Some(h),
+            ..
+        } = it
+        {
+            self.yaw_rad = Some(yaw_enu_from_heading(h));
+        }
+        let mut to = self.local(env.fr, &it).unwrap_or(self.here(inp));
+        to.z = to.z.max(inp.home_enu_m.z + 0.5);
+        if inp.landed {
+            let climb = (inp.home_enu_m.z + env.cfg.takeoff_alt_m).max(to.z);
+            self.phase = Phase::InitialClimb {
+                to: Vector3::new(inp.pos_enu_m.x, inp.pos_enu_m.y, climb),
+            };
+            // The climb belongs to this item; after it we fly to the point.
+            self.last_pos = None;
+        } else {
+            self.phase = Phase::Fly { to };
+        }
+    }
+
+    /// Climbing straight up to `to`.
+    fn climb(
+        &mut self,
+        env: &Env,
+        it: MissionItem,
+        to: Vector3<f64>,
+        targets: &mut Vec<Target>,
+    ) -> Flow {
+        let inp = env.inp;
+        // The climb is done close to its altitude (the reference stops there exactly).
+        if (inp.pos_enu_m.z - to.z).abs() >= env.cfg.accept_radius_m.min(0.1) {
+            targets.push(stop_at(&env.cfg, to, self.yaw_rad));
+            return Flow::Done;
+        }
+        let dest = self.local(env.fr, &it);
+        if let MissionItem::Takeoff { .. } = it {
+            // PX4 flies on to the takeoff item's lat/lon at the altitude (MAVSDK sends the
+            // vehicle's own position: nothing to fly).
+            match dest {
+                Some(p) if horizontal(p - to) > env.cfg.accept_radius_m => {
+                    self.phase = Phase::Fly {
+                        to: Vector3::new(p.x, p.y, to.z),
+                    };
+                }
+                _ => {
+                    self.last_pos = Some(to);
+                    self.advance(env.items);
+                }
+            }
+        } else {
+            let mut dest = dest.unwrap_or(to);
+            dest.z = dest.z.max(inp.home_enu_m.z + 0.5);
+            self.phase = Phase::Fly { to: dest };
+        }
+        Flow::Again
+    }
+
+    /// Flying to `to`: reached (then hold or the next item), or the targets of the path ahead.
+    fn fly(
+        &mut self,
+        env: &Env,
+        it: MissionItem,
+        to: Vector3<f64>,
+        targets: &mut Vec<Target>,
+    ) -> Flow {
+        let (cfg, inp) = (&env.cfg, env.inp);
+        let (hold_s, radius, fly_through) = match it {
+            MissionItem::Waypoint {
+                hold_s,
+                accept_radius_m,
+                ..
+            } => (
+                hold_s,
+                accept_radius_m.unwrap_or(cfg.accept_radius_m),
+                hold_s <= 0.0,
+            ),
+            _ => (0.0, cfg.accept_radius_m, false),
+        };
+        let dist = (inp.pos_enu_m - to).norm();
+        self.min_dist_m = self.min_dist_m.min(dist);
+        let ahead = if fly_through {
+            self.lookahead(cfg, env.fr, env.items, inp)
+        } else {
+            Vec::new()
+        };
+        if self.passed(inp, to, dist, radius, ahead.first()) {
+            self.last_pos = Some(to);
+            self.phase = match it {
+                MissionItem::LoiterUnlimited { .. } => Phase::HoldForever { at: to },
+                MissionItem::LoiterTime { time_s, .. } => Phase::Hold {
+                    at: to,
+                    until_s: inp.now_s + time_s,
+                },
+                _ if hold_s > 0.0 => Phase::Hold {
+                    at: to,
+                    until_s: inp.now_s + hold_s,
+                },
+                _ => {
+                    self.advance(env.items);
+                    return Flow::Again;
+                }
+            };
+            return Flow::Again;
+        }
+        let here_target = Target {
+            pos_enu_m: to,
+            yaw_rad: self.yaw_rad,
+            pass_radius_m: if ahead.is_empty() { None } else { Some(radius) },
+            limits: cfg.limits,
+            follow_leg: true,
+        };
+        // The path from here on, minus the points the reference already passed.
+        let skip = self.ref_passes.min(ahead.len());
+        if skip == 0 {
+            targets.push(here_target);
+        }
+        targets.extend(ahead.into_iter().skip(skip.saturating_sub(1)));
+        Flow::Done
+    }
+
+    /// Whether the point `to` (at `dist`) counts as reached: a stop point within the radius
+    /// and slow; a fly-through point passed (`next` is the point after it).
+    fn passed(
+        &self,
+        inp: &NavInput,
+        to: Vector3<f64>,
+        dist: f64,
+        radius: f64,
+        next: Option<&Target>,
+    ) -> bool {
+        let Some(next) = next else {
+            return dist <= radius && inp.vel_enu_m_s.norm() < 1.0;
+        };
+        // Passed: within the radius, or the reference has gone on and the vehicle is past the
+        // corner along the next leg (or clearly moving away from it).
+        let leg = next.pos_enu_m - to;
+        let beyond = leg.norm() > 1e-9 && (inp.pos_enu_m - to).dot(&leg) > 0.0;
+        // The reference must have flown through the point first, so the path the vehicle
+        // tracks goes through every corner.
+        self.ref_passes > 0 && (dist <= radius || beyond || dist > self.min_dist_m + 0.5)
+    }
+
+    /// Landing over `xy`: fly over it at altitude first, then descend; done once landed there.
+    fn land(&mut self, env: &Env, xy: Vector3<f64>, targets: &mut Vec<Target>) -> Flow {
+        let (cfg, inp) = (&env.cfg, env.inp);
+        let over = horizontal(inp.pos_enu_m - xy) < cfg.accept_radius_m;
+        if inp.landed && over {
+            self.reached.push(self.current as u16);
+            self.finished = Some(Finish::Landed);
+        }
+        let t = if !over && inp.pos_enu_m.z > inp.home_enu_m.z + 0.5 {
+            let z = inp.pos_enu_m.z.max(self.here(inp).z);
+            stop_at(cfg, Vector3::new(xy.x, xy.y, z), self.yaw_rad)
+        } else {
+            land_target(cfg, xy, inp.home_enu_m.z, self.yaw_rad)
+        };
+        targets.push(t);
+        Flow::Done
+    }
+}
+
+/// One step's inputs, the configuration with the mission's own cruise speed.
+struct Env<'a> {
+    cfg: NavConfig,
+    fr: &'a Frame,
+    items: &'a [MissionItem],
+    inp: &'a NavInput,
+}
+
+/// Whether a phase gave this step's targets, or the next phase must look now.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Flow {
+    Again,
+    Done,
+}
+
+/// Horizontal length of an ENU vector, m.
+fn horizontal(d: Vector3<f64>) -> f64 {
+    (d.x * d.x + d.y * d.y).sqrt()
 }

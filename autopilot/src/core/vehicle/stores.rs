@@ -1,12 +1,27 @@
 //! The stored mission as the vehicle sees it: validation against home and `MIS_DIST_MAX` /
 //! `MIS_ALT_MAX`, upload and clear in flight, MISSION_SET_CURRENT.
 
-use super::{MissionState, Note, Vehicle};
+use super::{Note, Vehicle};
 use crate::core::commander::{Event, State};
 use crate::core::mission::{self, ItemError, RawItem, ValidationLimits};
 use crate::core::modes::mission::Mission;
 use crate::core::modes::Activity;
 use crate::core::notice::Severity;
+
+/// The mission's state as MISSION_CURRENT reports it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MissionState {
+    /// No mission stored.
+    NoMission,
+    /// Stored, not started.
+    NotStarted,
+    /// Flying it.
+    Active,
+    /// Left mission mode before the end.
+    Paused,
+    /// Done.
+    Complete,
+}
 
 impl Vehicle {
     /// Validate and store a mission (nothing changes on refusal). An empty one clears, exactly
