@@ -226,19 +226,35 @@ mod tests {
         }
     }
 
+    /// DO_JUMP targets: inside the mission and not itself, else refused before anything is stored.
     #[test]
-    fn jump_outside_the_mission_is_refused() {
-        let jump = RawItem {
+    fn jump_targets_outside_the_mission_or_itself_are_refused() {
+        let jump = |target: f32| RawItem {
             seq: 1,
             frame: frame::MISSION,
             command: cmd::JUMP,
-            params: [7.0, 1.0, 0.0, 0.0],
+            params: [target, 1.0, 0.0, 0.0],
             ..wp(1, 0.0, 0.0)
         };
-        assert!(matches!(
-            validate(&[wp(0, 0.0, 10.0), jump], Some(&home()), &LIM),
-            Err(ItemError::InvalidSequence { .. })
-        ));
+        // (target seq, accepted)
+        for (target, ok) in [
+            (0.0, true),
+            (2.0, true),
+            (1.0, false),
+            (3.0, false),
+            (7.0, false),
+        ] {
+            let r = validate(
+                &[wp(0, 0.0, 10.0), jump(target), wp(2, 0.0, 10.0)],
+                Some(&home()),
+                &LIM,
+            );
+            match r {
+                Ok(_) => assert!(ok, "jump to {target} accepted"),
+                Err(ItemError::InvalidSequence { seq: 1, .. }) => assert!(!ok, "jump to {target}"),
+                Err(e) => panic!("jump to {target}: {e}"),
+            }
+        }
     }
 
     #[test]
