@@ -179,6 +179,14 @@ pub enum Denied {
     /// No mission stored.
     #[error("mission refused: no mission uploaded")]
     NoMission,
+    /// A target beyond a limit (DO_REPOSITION further from home than `MIS_DIST_MAX`).
+    #[error("{what} refused: {why}")]
+    OutOfRange {
+        /// What was refused.
+        what: &'static str,
+        /// The limit and by how much.
+        why: String,
+    },
     /// OFFBOARD needs a fresh setpoint stream (PX4 answers TEMPORARILY_REJECTED).
     #[error("{0} refused: no offboard setpoint stream (send setpoints first)")]
     NoOffboardSignal(&'static str),

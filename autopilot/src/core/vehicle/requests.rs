@@ -2,7 +2,7 @@
 //! becomes commander events, with the refusal reason the COMMAND_ACK and STATUSTEXT carry.
 
 use super::{MissionState, Vehicle};
-use crate::core::commander::{Denied, Event, NavMode, State};
+use crate::core::commander::{self, Denied, Event, NavMode, State};
 use crate::core::geo::{yaw_enu_from_heading, GeoPoint};
 use crate::core::nav::stop_at;
 
@@ -95,33 +95,193 @@ impl Vehicle {
                 lon_deg,
                 alt_amsl_m,
                 heading_rad,
-            } => {
-                let cfg = self.cfg();
-                let here = self.hold_here().pos_enu_m;
-                let cur = self.origin.to_geo(&here);
-                let g = GeoPoint {
-                    lat_deg: lat_deg.unwrap_or(cur.lat_deg),
-                    lon_deg: lon_deg.unwrap_or(cur.lon_deg),
-                    alt_amsl_m: alt_amsl_m.unwrap_or(cur.alt_amsl_m),
-                };
-                let mut to = self.origin.to_enu(&g);
-                if let Some(h) = self.home {
-                    to.z = to.z.max(h.enu_m.z + 0.5);
-                    let d = to - h.enu_m;
-                    if (d.x * d.x + d.y * d.y).sqrt() > cfg.mission_limits.max_dist_m {
-                        return Err(Denied::OnGround("reposition beyond MIS_DIST_MAX"));
-                    }
-                }
-                self.pending_reposition =
-                    Some(stop_at(&cfg.nav, to, heading_rad.map(yaw_enu_from_heading)));
-                let r = self.apply(Event::Reposition);
-                self.pending_reposition = None;
-                r
-            }
+            } => self.reposition([lat_deg, lon_deg, alt_amsl_m], heading_rad),
             Request::ChangeSpeed { speed_m_s } => {
                 self.speed_override = speed_m_s;
                 Ok(())
             }
         }
+    }
+
+    /// DO_REPOSITION to `[lat deg, lon deg, alt AMSL m]` (None: keep the hold point's). Refused
+    /// for the commander's reason first (not flying), then beyond `MIS_DIST_MAX` from home.
+    fn reposition(&mut self, at: [Option<f64>; 3], heading_rad: Option<f64>) -> Result<(), Denied> {
+        // The commander's check is pure: ask it before anything else.
+        commander::transition(self.state, self.mode, Event::Reposition, &self.ctx())?;
+        let cfg = self.cfg();
+        let cur = self.origin.to_geo(&self.hold_here().pos_enu_m);
+        let g = GeoPoint {
+            lat_deg: at[0].unwrap_or(cur.lat_deg),
+            lon_deg: at[1].unwrap_or(cur.lon_deg),
+            alt_amsl_m: at[2].unwrap_or(cur.alt_amsl_m),
+        };
+        let mut to = self.origin.to_enu(&g);
+        if let Some(h) = self.home {
+            to.z = to.z.max(h.enu_m.z + 0.5);
+            let d = to - h.enu_m;
+            let dist_m = (d.x * d.x + d.y * d.y).sqrt();
+            let max_m = cfg.mission_limits.max_dist_m;
+            if dist_m > max_m {
+                return Err(Denied::OutOfRange {
+                    what: "reposition",
+                    why: format!("{dist_m:.0} m from home, more than MIS_DIST_MAX ({max_m:.0} m)"),
+                });
+            }
+        }
+        self.pending_reposition =
+            Some(stop_at(&cfg.nav, to, heading_rad.map(yaw_enu_from_heading)));
+        let r = self.apply(Event::Reposition);
+        self.pending_reposition = None;
+        r
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::core::modes::test_ctx::ORIGIN;
+    use crate::params::ParamTable;
+    use quad_model::State12;
+
+    /// A vehicle that has seen the plant once (home set, armable), disarmed.
+    fn vehicle() -> Vehicle {
+        let mut p = ParamTable::new();
+        p.set("MPC_SOLVE_FRAC", 0.0, false).unwrap();
+        let mut v = Vehicle::new(p, ORIGIN);
+        v.on_state(0.0, State12::zeros());
+        v
+    }
+
+    /// Metres north of home as a reposition.
+    fn north(m: f64) -> Request {
+        let g = crate::core::geo::LocalOrigin(ORIGIN).to_geo(&nalgebra::Vector3::new(0.0, m, 5.0));
+        Request::Reposition {
+            lat_deg: Some(g.lat_deg),
+            lon_deg: Some(g.lon_deg),
+            alt_amsl_m: Some(g.alt_amsl_m),
+            heading_rad: None,
+        }
+    }
+
+    /// Every refusal of a request names its own cause (the COMMAND_ACK's STATUSTEXT).
+    #[test]
+    fn refusals_name_their_cause() {
+        let far = 3000.0; // MIS_DIST_MAX is less
+        fn on_ground() -> Vehicle {
+            let mut v = vehicle();
+            v.request(Request::Arm).unwrap();
+            v
+        }
+        fn in_air() -> Vehicle {
+            let mut v = on_ground();
+            v.request(Request::Takeoff { rel_alt_m: None }).unwrap();
+            v
+        }
+        fn unseen() -> Vehicle {
+            Vehicle::new(ParamTable::new(), ORIGIN)
+        }
+        let disarmed = vehicle;
+        // (vehicle, request, refusal, message)
+        type Row = (fn() -> Vehicle, Request, Denied, &'static str);
+        let rows: Vec<Row> = vec![
+            (
+                unseen,
+                Request::Arm,
+                Denied::PreArm(String::new()),
+                "arming refused",
+            ),
+            (
+                disarmed,
+                Request::Takeoff { rel_alt_m: None },
+                Denied::NotArmed("takeoff"),
+                "takeoff refused: not armed",
+            ),
+            (
+                disarmed,
+                Request::SetMode(NavMode::Rtl),
+                Denied::NotArmed("mode change"),
+                "not armed",
+            ),
+            (
+                disarmed,
+                Request::SetMode(NavMode::Mission),
+                Denied::NoMission,
+                "no mission uploaded",
+            ),
+            (
+                disarmed,
+                north(10.0),
+                Denied::NotArmed("reposition"),
+                "reposition refused: not armed",
+            ),
+            (
+                disarmed,
+                north(far),
+                Denied::NotArmed("reposition"),
+                "reposition refused: not armed",
+            ),
+            (
+                on_ground,
+                north(10.0),
+                Denied::OnGround("reposition"),
+                "reposition refused: vehicle on the ground",
+            ),
+            (
+                on_ground,
+                north(far),
+                Denied::OnGround("reposition"),
+                "reposition refused: vehicle on the ground",
+            ),
+            (
+                on_ground,
+                Request::SetMode(NavMode::Rtl),
+                Denied::OnGround("return to launch"),
+                "on the ground",
+            ),
+            (
+                on_ground,
+                Request::SetMode(NavMode::Offboard),
+                Denied::NoOffboardSignal("offboard"),
+                "no offboard setpoint stream",
+            ),
+            (
+                in_air,
+                north(far),
+                Denied::OutOfRange {
+                    what: "reposition",
+                    why: String::new(),
+                },
+                "reposition refused: 3000 m from home, more than MIS_DIST_MAX",
+            ),
+            (
+                in_air,
+                Request::Disarm { force: false },
+                Denied::InAir,
+                "disarm refused: vehicle in the air",
+            ),
+        ];
+        for (make, req, want, text) in rows {
+            let mut v = make();
+            let err = v.request(req).expect_err(text);
+            assert_eq!(
+                std::mem::discriminant(&err),
+                std::mem::discriminant(&want),
+                "{req:?}: {err}"
+            );
+            if !matches!(want, Denied::PreArm(_) | Denied::OutOfRange { .. }) {
+                assert_eq!(err, want, "{req:?}");
+            }
+            assert!(err.to_string().contains(text), "{req:?}: {err}");
+        }
+    }
+
+    /// A reposition within MIS_DIST_MAX in the air is a hold at the point.
+    #[test]
+    fn a_reposition_in_range_holds_at_the_point() {
+        let mut v = vehicle();
+        v.request(Request::Arm).unwrap();
+        v.request(Request::Takeoff { rel_alt_m: None }).unwrap();
+        v.request(north(100.0)).unwrap();
+        assert_eq!((v.state(), v.mode()), (State::Hold, NavMode::Hold));
     }
 }
