@@ -216,7 +216,6 @@ pub struct Next {
 pub fn transition(state: State, mode: NavMode, ev: Event, ctx: &Context) -> Result<Next, Denied> {
     use State::*;
     let next = |state, mode| Ok(Next { state, mode });
-    let in_air = matches!(state, Takeoff | Hold | Mission | Rtl | Land | Offboard);
     match ev {
         Event::Arm => match state {
             Disarmed => {
@@ -245,24 +244,7 @@ pub fn transition(state: State, mode: NavMode, ev: Event, ctx: &Context) -> Resu
             ArmedOnGround | Landed | Takeoff | Hold => next(Takeoff, NavMode::Takeoff),
             Mission | Rtl | Land | Offboard => next(Takeoff, NavMode::Takeoff),
         },
-        Event::SetMode(m) => match (state, m) {
-            (_, NavMode::Mission) if !ctx.has_mission => Err(Denied::NoMission),
-            (Disarmed, NavMode::Rtl | NavMode::Land) => Err(Denied::NotArmed("mode change")),
-            // PX4 always allows a mode change while disarmed (arming checks the stream).
-            (Disarmed, m) => next(Disarmed, m),
-            (_, NavMode::Offboard) if !ctx.offboard_signal => {
-                Err(Denied::NoOffboardSignal("offboard"))
-            }
-            (_, NavMode::Offboard) => next(Offboard, NavMode::Offboard),
-            (_, NavMode::Takeoff) => next(Takeoff, NavMode::Takeoff),
-            (_, NavMode::Mission) => next(Mission, NavMode::Mission),
-            (ArmedOnGround | Landed, NavMode::Hold) => next(state, NavMode::Hold),
-            (ArmedOnGround | Landed, NavMode::Rtl) => Err(Denied::OnGround("return to launch")),
-            (ArmedOnGround | Landed, NavMode::Land) => next(Landed, NavMode::Land),
-            (_, NavMode::Hold) => next(Hold, NavMode::Hold),
-            (_, NavMode::Rtl) => next(Rtl, NavMode::Rtl),
-            (_, NavMode::Land) => next(Land, NavMode::Land),
-        },
+        Event::SetMode(m) => set_mode(state, m, ctx),
         Event::Reposition => match state {
             Disarmed => Err(Denied::NotArmed("reposition")),
             ArmedOnGround | Landed => Err(Denied::OnGround("reposition")),
@@ -296,10 +278,32 @@ pub fn transition(state: State, mode: NavMode, ev: Event, ctx: &Context) -> Resu
             _ => next(state, mode),
         },
         Event::PlantLost => {
-            // Nothing we command reaches the plant: stop commanding (disarm) and report.
-            let _ = in_air;
+            // Nothing we command reaches the plant: stop commanding (disarm) and report, in
+            // the air too (there is nothing else left to do).
             next(Disarmed, NavMode::Hold)
         }
+    }
+}
+
+/// A mode request (what PX4's commander allows in each state).
+fn set_mode(state: State, m: NavMode, ctx: &Context) -> Result<Next, Denied> {
+    use State::*;
+    let next = |state, mode| Ok(Next { state, mode });
+    match (state, m) {
+        (_, NavMode::Mission) if !ctx.has_mission => Err(Denied::NoMission),
+        (Disarmed, NavMode::Rtl | NavMode::Land) => Err(Denied::NotArmed("mode change")),
+        // PX4 always allows a mode change while disarmed (arming checks the stream).
+        (Disarmed, m) => next(Disarmed, m),
+        (_, NavMode::Offboard) if !ctx.offboard_signal => Err(Denied::NoOffboardSignal("offboard")),
+        (_, NavMode::Offboard) => next(Offboard, NavMode::Offboard),
+        (_, NavMode::Takeoff) => next(Takeoff, NavMode::Takeoff),
+        (_, NavMode::Mission) => next(Mission, NavMode::Mission),
+        (ArmedOnGround | Landed, NavMode::Hold) => next(state, NavMode::Hold),
+        (ArmedOnGround | Landed, NavMode::Rtl) => Err(Denied::OnGround("return to launch")),
+        (ArmedOnGround | Landed, NavMode::Land) => next(Landed, NavMode::Land),
+        (_, NavMode::Hold) => next(Hold, NavMode::Hold),
+        (_, NavMode::Rtl) => next(Rtl, NavMode::Rtl),
+        (_, NavMode::Land) => next(Land, NavMode::Land),
     }
 }
 

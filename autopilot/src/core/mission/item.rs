@@ -298,6 +298,38 @@ impl RawItem {
         }
     }
 
+    /// NAV_WAYPOINT's acceptance radius (param 2; 0 or none: NAV_ACC_RAD).
+    fn accept_radius(&self) -> Result<Option<f64>, ItemError> {
+        match opt(self.params[1]) {
+            None => Ok(None),
+            Some(r) if r > 0.0 && r < 1e4 => Ok(Some(r)),
+            Some(0.0) => Ok(None),
+            Some(r) => Err(bad(
+                self.seq,
+                2,
+                format!("acceptance radius {r} must be in [0, 1e4)"),
+            )),
+        }
+    }
+
+    /// DO_JUMP: a whole target item number and a repeat count (-1: "forever", capped).
+    fn jump(&self) -> Result<MissionItem, ItemError> {
+        let (seq, p) = (self.seq, self.params);
+        let target = match opt(p[0]) {
+            Some(t) if (0.0..65535.0).contains(&t) && t.fract() == 0.0 => t as u16,
+            _ => return Err(bad(seq, 1, "jump target must be a whole item number")),
+        };
+        let repeat = match opt(p[1]) {
+            Some(r) if (0.0..=1000.0).contains(&r) => r as u32,
+            Some(r) if r < 0.0 => 1000, // -1: "forever", capped
+            _ => return Err(bad(seq, 2, "jump repeat count must be in [-1, 1000]")),
+        };
+        Ok(MissionItem::Jump {
+            target_seq: target,
+            repeat,
+        })
+    }
+
     /// The typed item, or why it can't be flown. Checks everything that does not need home.
     pub fn to_item(&self) -> Result<MissionItem, ItemError> {
         let seq = self.seq;
@@ -313,18 +345,7 @@ impl RawItem {
             cmd::WAYPOINT => MissionItem::Waypoint {
                 pos: self.pos()?,
                 hold_s: nonneg(p[0], 1, "hold time")?,
-                accept_radius_m: match opt(p[1]) {
-                    None => None,
-                    Some(r) if r > 0.0 && r < 1e4 => Some(r),
-                    Some(0.0) => None,
-                    Some(r) => {
-                        return Err(bad(
-                            seq,
-                            2,
-                            format!("acceptance radius {r} must be in [0, 1e4)"),
-                        ))
-                    }
-                },
+                accept_radius_m: self.accept_radius()?,
                 heading_rad: self.heading(p[3], 4)?,
             },
             cmd::TAKEOFF => {
@@ -369,21 +390,7 @@ impl RawItem {
                     Some(v) => return Err(bad(seq, 2, format!("speed {v} m/s outside (0, 20]"))),
                 },
             },
-            cmd::JUMP => {
-                let target = match opt(p[0]) {
-                    Some(t) if (0.0..65535.0).contains(&t) && t.fract() == 0.0 => t as u16,
-                    _ => return Err(bad(seq, 1, "jump target must be a whole item number")),
-                };
-                let repeat = match opt(p[1]) {
-                    Some(r) if (0.0..=1000.0).contains(&r) => r as u32,
-                    Some(r) if r < 0.0 => 1000, // -1: "forever", capped
-                    _ => return Err(bad(seq, 2, "jump repeat count must be in [-1, 1000]")),
-                };
-                MissionItem::Jump {
-                    target_seq: target,
-                    repeat,
-                }
-            }
+            cmd::JUMP => self.jump()?,
             c if cmd::IGNORED.contains(&c) => MissionItem::Ignored { command: c },
             c => return Err(ItemError::UnsupportedCommand { seq, command: c }),
         })

@@ -117,7 +117,7 @@ impl Vehicle {
                 "plant link lost: stopped commanding".into(),
             );
             if self.armed() {
-                let _ = self.apply(Event::PlantLost);
+                self.apply_all(vec![Event::PlantLost]);
             }
             self.x = None;
         }
@@ -135,11 +135,9 @@ impl Vehicle {
                 Severity::Critical,
                 format!("ground station link lost: {action:?}"),
             );
-            let _ = self.apply(Event::GcsLost(action));
+            self.apply_all(vec![Event::GcsLost(action)]);
         }
     }
-
-    // ---- offboard ----
 
     /// A valid offboard setpoint (already parsed and checked at the boundary). Body velocities
     /// are rotated with the attitude now, as PX4 does on arrival.
