@@ -2,6 +2,7 @@
 //! a stop target and the landing target.
 
 use crate::core::planner::{Limits, Target};
+use crate::core::time::VehicleTime;
 use nalgebra::Vector3;
 
 /// Navigation settings from parameters.
@@ -34,8 +35,8 @@ impl Default for NavConfig {
 /// The estimated state and the frame, as the navigation sees them.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct NavInput {
-    /// Vehicle time, s.
-    pub now_s: f64,
+    /// Vehicle time.
+    pub now: VehicleTime,
     /// Estimated position, local ENU, m.
     pub pos_enu_m: Vector3<f64>,
     /// Estimated velocity, m/s.

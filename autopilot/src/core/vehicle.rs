@@ -32,6 +32,7 @@ use crate::core::nav::NavInput;
 use crate::core::notice::{Notice, Severity};
 use crate::core::offboard::Stream;
 use crate::core::planner::{Planner, Target};
+use crate::core::time::VehicleTime;
 use crate::params::ParamTable;
 use config::VehicleConfig;
 use nalgebra::Vector3;
@@ -187,7 +188,7 @@ impl Vehicle {
         let x = self.x.as_ref()?;
         let home = self.home?;
         Some(NavInput {
-            now_s: self.now_s,
+            now: VehicleTime::from_s(self.now_s),
             pos_enu_m: Vector3::new(x[ix::X], x[ix::Y], x[ix::Z]),
             vel_enu_m_s: Vector3::new(x[ix::VX], x[ix::VY], x[ix::VZ]),
             home_enu_m: home.enu_m,

@@ -7,6 +7,7 @@ use crate::core::geo::{yaw_enu_from_heading, GeoPoint, LocalOrigin};
 use crate::core::modes::rtl::{Rtl, RtlPhase};
 use crate::core::nav::{land_target, stop_at, NavConfig, NavInput};
 use crate::core::planner::Target;
+use crate::core::time::VehicleTime;
 use nalgebra::Vector3;
 
 /// Where an item's execution is.
@@ -19,7 +20,10 @@ enum Phase {
     /// Flying to the item's point.
     Fly { to: Vector3<f64> },
     /// Holding at a point until a time.
-    Hold { at: Vector3<f64>, until_s: f64 },
+    Hold {
+        at: Vector3<f64>,
+        until: VehicleTime,
+    },
     /// Holding for ever (LOITER_UNLIM).
     HoldForever { at: Vector3<f64> },
     /// Landing (LAND item).
@@ -235,7 +239,7 @@ impl MissionExec {
                 }
                 Phase::InitialClimb { to } => self.climb(&env, it, to, targets),
                 Phase::Fly { to } => self.fly(&env, it, to, targets),
-                Phase::Hold { until_s, .. } if inp.now_s >= until_s => {
+                Phase::Hold { until, .. } if inp.now >= until => {
                     self.advance(items);
                     Flow::Again
                 }
@@ -302,7 +306,7 @@ impl MissionExec {
             MissionItem::Delay { time_s } => {
                 self.phase = Phase::Hold {
                     at: self.here(inp),
-                    until_s: inp.now_s + time_s,
+                    until: inp.now.plus_s(time_s),
                 };
             }
             MissionItem::ReturnToLaunch => self.phase = Phase::Rtl(Rtl::start(&env.cfg, inp)),
@@ -433,11 +437,11 @@ impl MissionExec {
                 MissionItem::LoiterUnlimited { .. } => Phase::HoldForever { at: to },
                 MissionItem::LoiterTime { time_s, .. } => Phase::Hold {
                     at: to,
-                    until_s: inp.now_s + time_s,
+                    until: inp.now.plus_s(time_s),
                 },
                 _ if hold_s > 0.0 => Phase::Hold {
                     at: to,
-                    until_s: inp.now_s + hold_s,
+                    until: inp.now.plus_s(hold_s),
                 },
                 _ => {
                     self.advance(env.items);

@@ -155,7 +155,7 @@ pub(crate) mod test_ctx {
     /// At `pos`, still, at `now_s`, home at the origin.
     pub fn inp(now_s: f64, pos: Vector3<f64>, landed: bool) -> NavInput {
         NavInput {
-            now_s,
+            now: crate::core::time::VehicleTime::from_s(now_s),
             pos_enu_m: pos,
             vel_enu_m_s: Vector3::zeros(),
             home_enu_m: Vector3::zeros(),
