@@ -15,7 +15,7 @@ use nalgebra::Vector3;
 enum Phase {
     /// Not yet looked at.
     Enter,
-    /// Started on the ground: climbing straight up first.
+    /// Climbing straight up first (a takeoff item, or a point started from the ground).
     InitialClimb { to: Vector3<f64> },
     /// Flying to the item's point.
     Fly { to: Vector3<f64> },
