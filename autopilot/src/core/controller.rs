@@ -8,7 +8,6 @@
 //! rebuild failed.
 
 use crate::control::nmpc::switcher::{ControllerKind, Source, Switcher, SwitcherConfig};
-use crate::control::nmpc::NmpcConfig;
 use crate::control::{CascadeConfig, ControlOutput, RefPoint};
 use crate::params::ParamTable;
 use quad_model::State12;
@@ -95,73 +94,27 @@ impl Controller {
 }
 
 /// The controller configuration the parameters describe (the kind, `MPC_CONTROLLER`, is applied
-/// per step and is not part of it).
+/// per step and is not part of it): the table's typed configuration.
 pub fn config_from(p: &ParamTable) -> SwitcherConfig {
-    let cascade = cascade_config_from(p);
-    let frac = p.get("MPC_SOLVE_FRAC");
-    SwitcherConfig {
-        nmpc: NmpcConfig {
-            ts_s: cascade.ts_s,
-            time_limit_s: (frac > 0.0).then(|| (frac * cascade.ts_s).min(0.99 * cascade.ts_s)),
-            ..NmpcConfig::default()
-        },
-        cascade,
-        ..SwitcherConfig::default()
-    }
+    p.config().controller.switcher.clone()
 }
 
 /// The cascade configuration the parameters describe.
 pub fn cascade_config_from(p: &ParamTable) -> CascadeConfig {
-    CascadeConfig {
-        ts_s: p.get("MPC_TS"),
-        horizon: p.get("MPC_N") as usize,
-        q_diag: [
-            vec![
-                p.get("MPC_QX_W"),
-                p.get("MPC_QX_ANG"),
-                p.get("MPC_QX_VEL"),
-                p.get("MPC_QX_POS"),
-            ],
-            vec![
-                p.get("MPC_QY_W"),
-                p.get("MPC_QY_ANG"),
-                p.get("MPC_QY_VEL"),
-                p.get("MPC_QY_POS"),
-            ],
-            vec![p.get("MPC_QZ_VEL"), p.get("MPC_QZ_POS")],
-            vec![p.get("MPC_QYAW_RATE"), p.get("MPC_QYAW_ANG")],
-        ],
-        r: [
-            p.get("MPC_RX"),
-            p.get("MPC_RY"),
-            p.get("MPC_RZ"),
-            p.get("MPC_RYAW"),
-        ],
-        observer_poles: [
-            p.get("MPC_OBS_P1"),
-            p.get("MPC_OBS_P2"),
-            p.get("MPC_OBS_P3"),
-        ],
-        // 0 means no limit.
-        solver_time_fraction: match p.get("MPC_SOLVE_FRAC") {
-            f if f > 0.0 => f,
-            _ => CascadeConfig::NO_TIME_LIMIT,
-        },
-        ..CascadeConfig::default()
-    }
+    p.config().controller.switcher.cascade.clone()
 }
 
 /// The cheap checks of a configuration (no terminal sets, no QPs): what PARAM_SET can refuse at
 /// once. A configuration that passes may still fail to build; that failure is reverted later.
 pub fn precheck(p: &ParamTable) -> Result<(), String> {
-    let cfg = config_from(p);
+    let cfg = &p.config().controller.switcher;
     cfg.cascade.validate().map_err(|e| e.to_string())
 }
 
 /// The parameters in which `p` differs from `base` that change the controller configuration
 /// (indices in `params::defs::DEFS` order).
 pub fn controller_differences(p: &ParamTable, base: &ParamTable) -> Vec<usize> {
-    let cfg = config_from(p);
+    let cfg = &p.config().controller.switcher;
     (0..p.len())
         .filter(|&i| {
             let (b, v) = (base.value(i), p.value(i));
@@ -170,7 +123,7 @@ pub fn controller_differences(p: &ParamTable, base: &ParamTable) -> Vec<usize> {
             }
             let mut q = p.clone();
             q.restore(i, b);
-            config_from(&q) != cfg
+            q.config().controller.switcher != *cfg
         })
         .collect()
 }

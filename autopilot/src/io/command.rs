@@ -163,7 +163,7 @@ fn arm_disarm(v: &mut Vehicle, c: &Cmd) -> Reply {
 fn takeoff(v: &mut Vehicle, c: &Cmd) -> Reply {
     let alt = finite(c.p5_7()[2]);
     let home_amsl = v.home().map(|h| h.geo.alt_amsl_m);
-    let max_alt = v.params.get("MIS_ALT_MAX");
+    let max_alt = v.params.config().mission.max_alt_m;
     let rel = match (alt, home_amsl) {
         (None, _) => None,
         (Some(a), Some(h)) if a > h + 0.5 && a - h <= max_alt => Some(a - h),

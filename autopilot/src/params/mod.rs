@@ -6,7 +6,10 @@
 //! `NAME = value`, written atomically (temporary file, fsync, rename) so a crash never leaves a
 //! half-written file.
 
+pub mod config;
 pub mod defs;
+
+pub use config::Config;
 
 use std::collections::BTreeMap;
 use std::io::Write;
@@ -107,6 +110,8 @@ pub struct ParamTable {
     values: Vec<f64>,
     /// Bumped on every accepted change so consumers can rebuild lazily.
     generation: u64,
+    /// What the values mean, rebuilt on every accepted change.
+    config: Config,
 }
 
 impl Default for ParamTable {
@@ -118,8 +123,10 @@ impl Default for ParamTable {
 impl ParamTable {
     /// All defaults.
     pub fn new() -> Self {
+        let values: Vec<f64> = defs::DEFS.iter().map(|d| d.default).collect();
         Self {
-            values: defs::DEFS.iter().map(|d| d.default).collect(),
+            config: Config::from_values(&values),
+            values,
             generation: 0,
         }
     }
@@ -137,6 +144,20 @@ impl ParamTable {
     /// Changes so far (for lazy rebuilds).
     pub fn generation(&self) -> u64 {
         self.generation
+    }
+
+    /// The typed configuration of the current values (rebuilt once per accepted change): how
+    /// production code reads parameters.
+    pub fn config(&self) -> &Config {
+        &self.config
+    }
+
+    fn store(&mut self, index: usize, value: f64) {
+        if self.values[index] != value {
+            self.values[index] = value;
+            self.generation += 1;
+            self.config = Config::from_values(&self.values);
+        }
     }
 
     /// Index of a parameter by name.
@@ -163,13 +184,11 @@ impl ParamTable {
     /// from), bypassing the armed check; the value must come from a valid table.
     pub fn restore(&mut self, index: usize, value: f64) {
         debug_assert!(Self::check(&defs::DEFS[index], value, false).is_ok());
-        if self.values[index] != value {
-            self.values[index] = value;
-            self.generation += 1;
-        }
+        self.store(index, value);
     }
 
-    /// Value by name; panics only on a name that is not declared (a programming error).
+    /// Value by name; panics only on a name that is not declared (a programming error). The
+    /// protocol's and the tests' view: production code reads [`ParamTable::config`].
     pub fn get(&self, name: &str) -> f64 {
         match Self::index_of(name) {
             Some(i) => self.values[i],
@@ -203,10 +222,7 @@ impl ParamTable {
     pub fn set(&mut self, name: &str, value: f64, armed: bool) -> Result<usize, ParamError> {
         let i = Self::index_of(name).ok_or_else(|| ParamError::Unknown(name.to_string()))?;
         Self::check(&defs::DEFS[i], value, armed)?;
-        if self.values[i] != value {
-            self.values[i] = value;
-            self.generation += 1;
-        }
+        self.store(i, value);
         Ok(i)
     }
 

@@ -1,0 +1,305 @@
+//! Typed configuration: what the parameter table means, built once per accepted change.
+//!
+//! [`Config::from_table`] is the only reader of parameter values by name in production code.
+//! Every name it reads is checked against [`DEFS`] at compile time ([`declared`]); a sentinel
+//! (0 = off, 0 = no limit) becomes an `Option`, an integer code becomes an enum, deg/s become
+//! rad/s, here and nowhere else. The table keeps its `Config` up to date on every change
+//! ([`ParamTable::config`]), so a consumer holds no copy that could go stale.
+
+use super::defs::DEFS;
+use super::ParamTable;
+use crate::control::nmpc::{ControllerKind, NmpcConfig, SwitcherConfig};
+use crate::control::CascadeConfig;
+use crate::core::commander::{GcsLossAction, OffboardLossAction};
+use crate::core::geofence::{Action as FenceAction, SimpleLimits};
+use crate::core::mission::ValidationLimits;
+use crate::core::nav::NavConfig;
+use crate::core::planner::Limits;
+
+/// Everything the vehicle and the shell read from the parameters.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Config {
+    /// The position controller: its kind and the configuration it is built from.
+    pub controller: ControllerConfig,
+    /// Navigation: reference limits, acceptance radius, takeoff / return / landing.
+    pub nav: NavConfig,
+    /// Mission (and reposition) limits from home.
+    pub mission: ValidationLimits,
+    /// Geofence limits and the breach action.
+    pub geofence: GeofenceConfig,
+    /// Commander timings.
+    pub commander: CommanderConfig,
+    /// Link-loss timeouts and actions.
+    pub failsafe: FailsafeConfig,
+    /// The simulated battery.
+    pub battery: BatteryConfig,
+}
+
+/// The position controller.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ControllerConfig {
+    /// `MPC_CONTROLLER`, applied at every step (not part of the build).
+    pub kind: ControllerKind,
+    /// What a (re)build needs: every other `MPC_*` controller parameter.
+    pub switcher: SwitcherConfig,
+}
+
+/// The geofence.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GeofenceConfig {
+    /// `GF_ACTION`.
+    pub action: FenceAction,
+    /// `GF_MAX_HOR_DIST`, `GF_MAX_VER_DIST` (0: off, `None`).
+    pub limits: SimpleLimits,
+}
+
+/// The commander.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CommanderConfig {
+    /// `COM_DISARM_LAND`: auto-disarm delay after touchdown, s of vehicle time.
+    pub disarm_after_land_s: f64,
+}
+
+/// Link-loss failsafes.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FailsafeConfig {
+    /// `COM_DL_LOSS_T`: ground-station link loss timeout, s of wall clock.
+    pub gcs_loss_timeout_s: f64,
+    /// `NAV_DLL_ACT`: what a mission does when the ground-station link is lost.
+    pub gcs_loss_action: GcsLossAction,
+    /// `COM_OF_LOSS_T`: offboard setpoint loss timeout, s of vehicle time.
+    pub offboard_loss_timeout_s: f64,
+    /// `COM_OBL_RC_ACT`: what OFFBOARD does when its setpoints are lost.
+    pub offboard_loss_action: OffboardLossAction,
+    /// `COM_PLANT_LOSS_T`: plant link loss timeout, s of wall clock.
+    pub plant_loss_timeout_s: f64,
+}
+
+/// The simulated battery.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BatteryConfig {
+    /// `BAT_CAPACITY`, mAh.
+    pub capacity_mah: f64,
+}
+
+impl Config {
+    /// The configuration a table describes (the table keeps one: [`ParamTable::config`]).
+    pub fn from_table(t: &ParamTable) -> Self {
+        Self::from_values(&t.values)
+    }
+
+    /// From the values in [`DEFS`] order.
+    pub(super) fn from_values(values: &[f64]) -> Self {
+        build(&mut Reader::new(values))
+    }
+}
+
+/// The [`DEFS`] index of a declared name. In a `const` it turns a misspelt name into a compile
+/// error:
+///
+/// ```
+/// const TS: usize = autopilot::params::config::declared("MPC_TS");
+/// assert_eq!(autopilot::params::defs::DEFS[TS].name, "MPC_TS");
+/// ```
+///
+/// ```compile_fail
+/// const TS: usize = autopilot::params::config::declared("MPC_TSS");
+/// ```
+pub const fn declared(name: &str) -> usize {
+    let mut i = 0;
+    while i < DEFS.len() {
+        if same(DEFS[i].name.as_bytes(), name.as_bytes()) {
+            return i;
+        }
+        i += 1;
+    }
+    panic!("parameter not declared in params/defs.rs");
+}
+
+const fn same(a: &[u8], b: &[u8]) -> bool {
+    if a.len() != b.len() {
+        return false;
+    }
+    let mut i = 0;
+    while i < a.len() {
+        if a[i] != b[i] {
+            return false;
+        }
+        i += 1;
+    }
+    true
+}
+
+/// The value of a declared parameter (its name checked at compile time), counted as read.
+macro_rules! read {
+    ($r:expr, $name:literal) => {{
+        const I: usize = declared($name);
+        $r.value(I)
+    }};
+}
+
+/// Reads values and counts the reads of each parameter (every one is read exactly once).
+struct Reader<'a> {
+    values: &'a [f64],
+    reads: [u8; DEFS.len()],
+}
+
+impl<'a> Reader<'a> {
+    fn new(values: &'a [f64]) -> Self {
+        Self {
+            values,
+            reads: [0; DEFS.len()],
+        }
+    }
+
+    fn value(&mut self, i: usize) -> f64 {
+        self.reads[i] = self.reads[i].saturating_add(1);
+        self.values[i]
+    }
+}
+
+/// A parameter where 0 (or less) means off.
+fn positive(v: f64) -> Option<f64> {
+    (v > 0.0).then_some(v)
+}
+
+fn build(r: &mut Reader) -> Config {
+    Config {
+        controller: controller(r),
+        nav: nav(r),
+        mission: ValidationLimits {
+            max_dist_m: read!(r, "MIS_DIST_MAX"),
+            max_alt_m: read!(r, "MIS_ALT_MAX"),
+        },
+        geofence: GeofenceConfig {
+            action: fence_action(read!(r, "GF_ACTION") as i64),
+            limits: fence_limits(read!(r, "GF_MAX_HOR_DIST"), read!(r, "GF_MAX_VER_DIST")),
+        },
+        commander: CommanderConfig {
+            disarm_after_land_s: read!(r, "COM_DISARM_LAND"),
+        },
+        failsafe: FailsafeConfig {
+            gcs_loss_timeout_s: read!(r, "COM_DL_LOSS_T"),
+            gcs_loss_action: gcs_loss_action(read!(r, "NAV_DLL_ACT") as i64),
+            offboard_loss_timeout_s: read!(r, "COM_OF_LOSS_T"),
+            offboard_loss_action: offboard_loss_action(read!(r, "COM_OBL_RC_ACT") as i64),
+            plant_loss_timeout_s: read!(r, "COM_PLANT_LOSS_T"),
+        },
+        battery: BatteryConfig {
+            capacity_mah: read!(r, "BAT_CAPACITY"),
+        },
+    }
+}
+
+fn controller(r: &mut Reader) -> ControllerConfig {
+    let kind = match read!(r, "MPC_CONTROLLER") as i64 {
+        1 => ControllerKind::Nonlinear,
+        _ => ControllerKind::Linear,
+    };
+    let ts_s = read!(r, "MPC_TS");
+    // 0: no wall-clock limit on the solves (iteration caps only).
+    let solve_frac = positive(read!(r, "MPC_SOLVE_FRAC"));
+    let cascade = CascadeConfig {
+        ts_s,
+        horizon: read!(r, "MPC_N") as usize,
+        q_diag: [
+            vec![
+                read!(r, "MPC_QX_W"),
+                read!(r, "MPC_QX_ANG"),
+                read!(r, "MPC_QX_VEL"),
+                read!(r, "MPC_QX_POS"),
+            ],
+            vec![
+                read!(r, "MPC_QY_W"),
+                read!(r, "MPC_QY_ANG"),
+                read!(r, "MPC_QY_VEL"),
+                read!(r, "MPC_QY_POS"),
+            ],
+            vec![read!(r, "MPC_QZ_VEL"), read!(r, "MPC_QZ_POS")],
+            vec![read!(r, "MPC_QYAW_RATE"), read!(r, "MPC_QYAW_ANG")],
+        ],
+        r: [
+            read!(r, "MPC_RX"),
+            read!(r, "MPC_RY"),
+            read!(r, "MPC_RZ"),
+            read!(r, "MPC_RYAW"),
+        ],
+        observer_poles: [
+            read!(r, "MPC_OBS_P1"),
+            read!(r, "MPC_OBS_P2"),
+            read!(r, "MPC_OBS_P3"),
+        ],
+        solver_time_fraction: solve_frac.unwrap_or(CascadeConfig::NO_TIME_LIMIT),
+        ..CascadeConfig::default()
+    };
+    ControllerConfig {
+        kind,
+        switcher: SwitcherConfig {
+            nmpc: NmpcConfig {
+                ts_s,
+                time_limit_s: solve_frac.map(|f| (f * ts_s).min(0.99 * ts_s)),
+                ..NmpcConfig::default()
+            },
+            cascade,
+            ..SwitcherConfig::default()
+        },
+    }
+}
+
+fn nav(r: &mut Reader) -> NavConfig {
+    NavConfig {
+        limits: Limits {
+            speed_xy_m_s: read!(r, "MPC_XY_CRUISE"),
+            speed_up_m_s: read!(r, "MPC_Z_VEL_UP"),
+            speed_down_m_s: read!(r, "MPC_Z_VEL_DN"),
+            accel_m_s2: read!(r, "MPC_ACC_MAX"),
+            yaw_rate_rad_s: read!(r, "MPC_YAW_RATE").to_radians(),
+        },
+        accept_radius_m: read!(r, "NAV_ACC_RAD"),
+        takeoff_alt_m: read!(r, "MIS_TAKEOFF_ALT"),
+        rtl_alt_m: read!(r, "RTL_RETURN_ALT"),
+        land_speed_m_s: read!(r, "MPC_LAND_SPEED"),
+    }
+}
+
+/// `NAV_DLL_ACT`: 0 continue, 1 return, 2 land.
+pub(crate) fn gcs_loss_action(code: i64) -> GcsLossAction {
+    match code {
+        0 => GcsLossAction::Continue,
+        2 => GcsLossAction::Land,
+        _ => GcsLossAction::ReturnToLaunch,
+    }
+}
+
+/// `COM_OBL_RC_ACT` (PX4's values): 3 return, 4 land; 0 position, 1 altitude, 2 manual and 5
+/// hold all hold position without sticks.
+pub(crate) fn offboard_loss_action(code: i64) -> OffboardLossAction {
+    match code {
+        3 => OffboardLossAction::ReturnToLaunch,
+        4 => OffboardLossAction::Land,
+        _ => OffboardLossAction::Hold,
+    }
+}
+
+/// `GF_MAX_HOR_DIST`, `GF_MAX_VER_DIST`: 0 = off.
+pub(crate) fn fence_limits(hor_m: f64, ver_m: f64) -> SimpleLimits {
+    SimpleLimits {
+        max_hor_m: positive(hor_m),
+        max_ver_m: positive(ver_m),
+    }
+}
+
+/// `GF_ACTION` (PX4's values): 0 none, 1 warning, 2 hold, 3 return, 4 terminate, 5 land.
+pub(crate) fn fence_action(code: i64) -> FenceAction {
+    match code {
+        0 => FenceAction::None,
+        1 => FenceAction::Warning,
+        3 => FenceAction::Return,
+        4 => FenceAction::Terminate,
+        5 => FenceAction::Land,
+        _ => FenceAction::Hold,
+    }
+}
+
+#[cfg(test)]
+mod tests;

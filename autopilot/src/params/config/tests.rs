@@ -1,0 +1,181 @@
+use super::*;
+
+fn with(name: &str, value: f64) -> Config {
+    let mut t = ParamTable::new();
+    t.set(name, value, false).unwrap();
+    t.config().clone()
+}
+
+/// The default table gives exactly what the vehicle, the controller and the shell used before
+/// the typed configuration (the old `Limits::default`, `NavConfig::default`, the tuned
+/// controllers of `control/`), so no flight changes.
+#[test]
+fn the_default_table_is_what_the_code_used_before() {
+    let c = ParamTable::new().config().clone();
+    let limits = Limits {
+        speed_xy_m_s: 2.0,
+        speed_up_m_s: 1.0,
+        speed_down_m_s: 0.7,
+        accel_m_s2: 0.3,
+        yaw_rate_rad_s: 20f64.to_radians(),
+    };
+    let want = Config {
+        controller: ControllerConfig {
+            kind: ControllerKind::Linear,
+            // One tuning, not two that drift apart: control's defaults are the table's.
+            switcher: SwitcherConfig::default(),
+        },
+        nav: NavConfig {
+            limits,
+            accept_radius_m: 1.0,
+            takeoff_alt_m: 2.5,
+            rtl_alt_m: 5.0,
+            land_speed_m_s: 0.5,
+        },
+        mission: ValidationLimits {
+            max_dist_m: 2000.0,
+            max_alt_m: 120.0,
+        },
+        geofence: GeofenceConfig {
+            action: FenceAction::Hold,
+            limits: SimpleLimits::default(),
+        },
+        commander: CommanderConfig {
+            disarm_after_land_s: 2.0,
+        },
+        failsafe: FailsafeConfig {
+            gcs_loss_timeout_s: 10.0,
+            gcs_loss_action: GcsLossAction::ReturnToLaunch,
+            offboard_loss_timeout_s: 1.0,
+            offboard_loss_action: OffboardLossAction::Hold,
+            plant_loss_timeout_s: 1.0,
+        },
+        battery: BatteryConfig {
+            capacity_mah: 10000.0,
+        },
+    };
+    assert_eq!(c, want);
+    assert_eq!(c.controller.switcher.cascade, CascadeConfig::offline());
+    assert_eq!(Config::from_table(&ParamTable::new()), want);
+}
+
+/// Every declared parameter is read by the builder, once (none is read elsewhere by name).
+#[test]
+fn every_parameter_is_read_exactly_once() {
+    let values: Vec<f64> = DEFS.iter().map(|d| d.default).collect();
+    let mut r = Reader::new(&values);
+    build(&mut r);
+    for (d, n) in DEFS.iter().zip(r.reads) {
+        assert_eq!(n, 1, "{} read {n} times by Config::from_table", d.name);
+    }
+}
+
+/// Each parameter reaches its field: a change of any one changes the configuration.
+#[test]
+fn every_parameter_changes_the_configuration() {
+    let base = ParamTable::new().config().clone();
+    for d in DEFS {
+        // Codes may share a meaning (COM_OBL_RC_ACT 5 holds like 0): one of the range will do.
+        let changes = [d.min, d.max, 3.0]
+            .into_iter()
+            .filter(|v| (d.min..=d.max).contains(v))
+            .any(|v| with(d.name, v) != base);
+        assert!(changes, "no value of {} changes the configuration", d.name);
+    }
+}
+
+#[test]
+fn the_table_rebuilds_its_configuration_once_per_change() {
+    let mut t = ParamTable::new();
+    let g = t.generation();
+    t.set("MPC_XY_CRUISE", 2.0, false).unwrap();
+    assert_eq!(t.generation(), g, "the same value is no change");
+    t.set("MPC_XY_CRUISE", 3.5, true).unwrap();
+    assert_eq!(t.config().nav.limits.speed_xy_m_s, 3.5);
+    assert!(t.set("MPC_XY_CRUISE", 99.0, true).is_err());
+    assert_eq!(
+        t.config().nav.limits.speed_xy_m_s,
+        3.5,
+        "a refusal changes nothing"
+    );
+    t.restore(declared("MPC_XY_CRUISE"), 2.0);
+    assert_eq!(t.config(), ParamTable::new().config());
+    assert_eq!(t.generation(), g + 2);
+}
+
+#[test]
+fn sentinels_become_options_and_units_are_converted() {
+    let c = with("GF_MAX_HOR_DIST", 30.0);
+    assert_eq!(c.geofence.limits.max_hor_m, Some(30.0));
+    assert_eq!(c.geofence.limits.max_ver_m, None, "0 = off");
+    let c = with("GF_MAX_VER_DIST", 10.0);
+    assert_eq!(c.geofence.limits.max_ver_m, Some(10.0));
+    assert_eq!(c.geofence.limits.max_hor_m, None);
+    // MPC_SOLVE_FRAC: 0 is no limit; else a fraction of MPC_TS, below one period for the NMPC.
+    let off = ParamTable::new().config().controller.switcher.clone();
+    assert_eq!(off.nmpc.time_limit_s, None);
+    assert_eq!(
+        off.cascade.solver_time_fraction,
+        CascadeConfig::NO_TIME_LIMIT
+    );
+    let c = with("MPC_SOLVE_FRAC", 0.5).controller.switcher;
+    assert_eq!(c.nmpc.time_limit_s, Some(0.5 * 0.1));
+    assert_eq!(c.cascade.solver_time_fraction, 0.5);
+    let c = with("MPC_SOLVE_FRAC", 3.0).controller.switcher;
+    assert_eq!(c.nmpc.time_limit_s, Some(0.99 * 0.1));
+    // deg/s -> rad/s.
+    let c = with("MPC_YAW_RATE", 90.0);
+    assert_eq!(c.nav.limits.yaw_rate_rad_s, std::f64::consts::FRAC_PI_2);
+    // MPC_TS reaches both controllers.
+    let c = with("MPC_TS", 0.05).controller.switcher;
+    assert_eq!((c.cascade.ts_s, c.nmpc.ts_s), (0.05, 0.05));
+}
+
+/// Integer codes become enums, with PX4's values.
+#[test]
+fn codes_become_enums() {
+    let kind = |v| with("MPC_CONTROLLER", v).controller.kind;
+    assert_eq!(kind(0.0), ControllerKind::Linear);
+    assert_eq!(kind(1.0), ControllerKind::Nonlinear);
+    let kind_change = with("MPC_CONTROLLER", 1.0).controller.switcher;
+    assert_eq!(
+        kind_change,
+        SwitcherConfig::default(),
+        "the kind switches in flight, it does not rebuild"
+    );
+    let dll = |v| with("NAV_DLL_ACT", v).failsafe.gcs_loss_action;
+    assert_eq!(
+        [dll(0.0), dll(1.0), dll(2.0)],
+        [
+            GcsLossAction::Continue,
+            GcsLossAction::ReturnToLaunch,
+            GcsLossAction::Land
+        ]
+    );
+    use OffboardLossAction::{Hold, Land, ReturnToLaunch};
+    let obl = |v| with("COM_OBL_RC_ACT", v).failsafe.offboard_loss_action;
+    let got: Vec<_> = (0..=5).map(|v| obl(v as f64)).collect();
+    assert_eq!(got, [Hold, Hold, Hold, ReturnToLaunch, Land, Hold]);
+    let gf = |v| with("GF_ACTION", v).geofence.action;
+    let got: Vec<_> = (0..=5).map(|v| gf(v as f64)).collect();
+    use FenceAction as A;
+    assert_eq!(
+        got,
+        [
+            A::None,
+            A::Warning,
+            A::Hold,
+            A::Return,
+            A::Terminate,
+            A::Land
+        ]
+    );
+}
+
+#[test]
+fn declared_names_are_found_at_their_index() {
+    for (i, d) in DEFS.iter().enumerate() {
+        assert_eq!(declared(d.name), i);
+        assert_eq!(ParamTable::index_of(d.name), Some(i));
+    }
+}
