@@ -4,7 +4,8 @@
 use crate::core::planner::{Limits, Target};
 use nalgebra::Vector3;
 
-/// Navigation settings from parameters.
+/// Navigation settings from parameters (built by `params::Config`: the table's defaults are the
+/// only defaults).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct NavConfig {
     /// Reference limits (cruise speed etc.).
@@ -17,18 +18,6 @@ pub struct NavConfig {
     pub rtl_alt_m: f64,
     /// Descent speed when landing, m/s.
     pub land_speed_m_s: f64,
-}
-
-impl Default for NavConfig {
-    fn default() -> Self {
-        Self {
-            limits: Limits::default(),
-            accept_radius_m: 1.0,
-            takeoff_alt_m: 2.5,
-            rtl_alt_m: 5.0,
-            land_speed_m_s: 0.5,
-        }
-    }
 }
 
 /// The estimated state and the frame, as the navigation sees them.

@@ -817,7 +817,7 @@ mod tests {
     }
 
     fn lim() -> Limits {
-        Limits::default()
+        crate::params::ParamTable::new().config().nav.limits
     }
 
     #[test]

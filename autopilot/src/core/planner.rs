@@ -7,8 +7,8 @@ use crate::control::RefPoint;
 use crate::core::geo::wrap_pi;
 use nalgebra::Vector3;
 
-/// Limits of the reference. The 2 degree angle limit caps the vehicle's acceleration near
-/// 0.34 m/s^2, so `accel_m_s2` defaults below that.
+/// Limits of the reference (from the parameters: `params::Config::nav`). The 2 degree angle
+/// limit caps the vehicle's acceleration near 0.34 m/s^2, so `MPC_ACC_MAX` defaults below that.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Limits {
     /// Horizontal speed, m/s.
@@ -21,18 +21,6 @@ pub struct Limits {
     pub accel_m_s2: f64,
     /// Yaw rate, rad/s.
     pub yaw_rate_rad_s: f64,
-}
-
-impl Default for Limits {
-    fn default() -> Self {
-        Self {
-            speed_xy_m_s: 2.0,
-            speed_up_m_s: 1.0,
-            speed_down_m_s: 0.7,
-            accel_m_s2: 0.3,
-            yaw_rate_rad_s: 20f64.to_radians(),
-        }
-    }
 }
 
 /// One target of the reference.
@@ -105,17 +93,18 @@ impl Planner {
     }
 
     /// Advance one step `dt_s` along the path to `targets[0]`, switching to the next target when
-    /// the reference reaches it. Returns how many targets were passed (0 or 1).
+    /// the reference reaches it. Returns how many targets were passed (0 or 1). With no target
+    /// the reference brakes to a stop within `idle`'s acceleration.
     ///
     /// The reference moves along the straight legs between targets, so it is the polyline itself,
     /// time-parametrised: its speed along the path accelerates and brakes within `accel_m_s2`, and
     /// arrives at a fly-through corner no faster than the speed at which a vehicle with that
     /// acceleration turns within the waypoint's pass radius (the acceptance radius is the corner
     /// tolerance); at a stop target it arrives at rest.
-    pub fn advance(&mut self, targets: &[Target], dt_s: f64) -> usize {
+    pub fn advance(&mut self, targets: &[Target], idle: &Limits, dt_s: f64) -> usize {
         let Some(t) = targets.first() else {
             // Nothing to chase: brake to a stop where we are.
-            let speed = (self.vel_enu_m_s.norm() - Limits::default().accel_m_s2 * dt_s).max(0.0);
+            let speed = (self.vel_enu_m_s.norm() - idle.accel_m_s2 * dt_s).max(0.0);
             let dir = self
                 .vel_enu_m_s
                 .try_normalize(1e-12)
@@ -256,13 +245,20 @@ impl Planner {
     }
 
     /// The reference at now + k dt for k = 0..=n, written into `out` (cleared first).
-    pub fn preview(&self, targets: &[Target], dt_s: f64, n: usize, out: &mut Vec<RefPoint>) {
+    pub fn preview(
+        &self,
+        targets: &[Target],
+        idle: &Limits,
+        dt_s: f64,
+        n: usize,
+        out: &mut Vec<RefPoint>,
+    ) {
         out.clear();
         out.push(self.ref_point());
         let mut p = *self;
         let mut from = 0;
         for _ in 0..n {
-            from += p.advance(&targets[from.min(targets.len())..], dt_s);
+            from += p.advance(&targets[from.min(targets.len())..], idle, dt_s);
             out.push(p.ref_point());
         }
     }
@@ -271,15 +267,47 @@ impl Planner {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::params::ParamTable;
+
+    /// The limits of the default parameters.
+    fn lim() -> Limits {
+        ParamTable::new().config().nav.limits
+    }
 
     fn target(x: f64, y: f64, z: f64, pass: Option<f64>) -> Target {
         Target {
             pos_enu_m: Vector3::new(x, y, z),
             yaw_rad: None,
             pass_radius_m: pass,
-            limits: Limits::default(),
+            limits: lim(),
             follow_leg: false,
         }
+    }
+
+    /// With nothing to chase the reference brakes within `MPC_ACC_MAX`, not a default of its own.
+    #[test]
+    fn with_no_target_it_brakes_within_mpc_acc_max() {
+        let mut p = ParamTable::new();
+        p.set("MPC_ACC_MAX", 1.5, false).unwrap();
+        let idle = p.config().nav.limits;
+        let mut r = Planner::at_rest(Vector3::zeros(), 0.0);
+        r.vel_enu_m_s = Vector3::new(2.0, 0.0, 0.0);
+        assert_eq!(r.advance(&[], &idle, 0.1), 0);
+        assert!(
+            (r.vel_enu_m_s.x - 1.85).abs() < 1e-12,
+            "{}",
+            r.vel_enu_m_s.x
+        );
+        let mut out = vec![];
+        r.preview(&[], &idle, 0.1, 20, &mut out);
+        let stopped = out
+            .windows(2)
+            .position(|w| w[0].pos_enu_m == w[1].pos_enu_m);
+        assert_eq!(
+            stopped,
+            Some(12),
+            "from 1.85 m/s, 0.15 m/s less each step: at rest after 13"
+        );
     }
 
     #[test]
@@ -289,7 +317,7 @@ mod tests {
         let dt = 0.1;
         let mut prev_v = p.vel_enu_m_s;
         for _ in 0..600 {
-            p.advance(&t, dt);
+            p.advance(&t, &lim(), dt);
             let a = (p.vel_enu_m_s - prev_v).norm() / dt;
             assert!(a <= 0.3 + 1e-9, "accel {a}");
             assert!(p.vel_enu_m_s.norm() <= 2.0 + 1e-9);
@@ -304,7 +332,7 @@ mod tests {
         let mut p = Planner::at_rest(Vector3::zeros(), 0.0);
         let t = [target(0.0, 0.0, 10.0, None)];
         for _ in 0..300 {
-            p.advance(&t, 0.1);
+            p.advance(&t, &lim(), 0.1);
             assert!(p.vel_enu_m_s.z <= 1.0 + 1e-9);
         }
         assert!((p.pos_enu_m.z - 10.0).abs() < 1e-3);
@@ -320,7 +348,7 @@ mod tests {
         let mut i = 0;
         let mut min_speed_after_start = f64::INFINITY;
         for k in 0..1000 {
-            i += p.advance(&ts[i..], 0.1);
+            i += p.advance(&ts[i..], &lim(), 0.1);
             if k > 50 && i == 0 {
                 min_speed_after_start = min_speed_after_start.min(p.vel_enu_m_s.norm());
             }
@@ -344,7 +372,7 @@ mod tests {
         let mut i = 0;
         let mut max_x = 0.0f64;
         for _ in 0..2000 {
-            i += p.advance(&ts[i..], 0.1);
+            i += p.advance(&ts[i..], &lim(), 0.1);
             max_x = max_x.max(p.pos_enu_m.x);
         }
         assert_eq!(i, 1);
@@ -363,12 +391,12 @@ mod tests {
             target(0.0, 4.0, 2.0, None),
         ];
         let mut out = vec![];
-        p0.preview(&ts, 0.1, 50, &mut out);
+        p0.preview(&ts, &lim(), 0.1, 50, &mut out);
         assert_eq!(out.len(), 51);
         let mut p = p0;
         let mut i = 0;
         for point in out.iter().skip(1) {
-            i += p.advance(&ts[i..], 0.1);
+            i += p.advance(&ts[i..], &lim(), 0.1);
             assert!((point.pos_enu_m - p.pos_enu_m).norm() < 1e-12);
         }
     }

@@ -1134,7 +1134,7 @@ impl Vehicle {
                 if let Some(sp) = &offboard_yaw_rate {
                     offboard::step_yaw(p, sp, &cfg.limits, ts);
                 }
-                let passed = p.advance(&self.targets, ts);
+                let passed = p.advance(&self.targets, &cfg.limits, ts);
                 if passed > 0 {
                     if let Activity::Mission(e) = &mut self.activity {
                         e.on_ref_passed();
@@ -1142,7 +1142,7 @@ impl Vehicle {
                     self.targets.remove(0);
                 }
             }
-            p.preview(&self.targets, ts, n, &mut self.refs);
+            p.preview(&self.targets, &cfg.limits, ts, n, &mut self.refs);
             if let Some(sp) = &offboard_yaw_rate {
                 let mut q = *p;
                 for r in self.refs.iter_mut().skip(1) {
