@@ -328,13 +328,10 @@ pub struct SimpleLimits {
 }
 
 impl SimpleLimits {
-    /// From the parameter values (0 or less: off).
+    /// From the parameter values (0 or less: off). The `GF_MAX_*_DIST` conversion of
+    /// `params::config` (this shim goes when `Vehicle` reads `params::Config`).
     pub fn from_params(hor_m: f64, ver_m: f64) -> Self {
-        let on = |v: f64| (v > 0.0).then_some(v);
-        Self {
-            max_hor_m: on(hor_m),
-            max_ver_m: on(ver_m),
-        }
+        crate::params::config::fence_limits(hor_m, ver_m)
     }
 }
 
@@ -435,16 +432,10 @@ pub enum Action {
 }
 
 impl Action {
-    /// From the parameter value.
+    /// The `GF_ACTION` conversion of `params::config` (this shim goes when `Vehicle` reads
+    /// `params::Config`).
     pub fn from_param(v: f64) -> Self {
-        match v as i64 {
-            0 => Action::None,
-            1 => Action::Warning,
-            3 => Action::Return,
-            4 => Action::Terminate,
-            5 => Action::Land,
-            _ => Action::Hold,
-        }
+        crate::params::config::fence_action(v as i64)
     }
 }
 
@@ -717,7 +708,10 @@ mod tests {
         assert_eq!(check(&ex, &lim, &o(), &at(500.0, 0.0), &home), None);
         // Simple limits, with no zones at all; 0 = off.
         let none = Fence::default();
-        let lim = SimpleLimits::from_params(30.0, 10.0);
+        let lim = SimpleLimits {
+            max_hor_m: Some(30.0),
+            max_ver_m: Some(10.0),
+        };
         assert!(matches!(
             check(&none, &lim, &o(), &at(25.0, 25.0), &home),
             Some(Breach::MaxHorizontal { .. })
@@ -730,15 +724,25 @@ mod tests {
             check(&none, &lim, &o(), &Vector3::new(20.0, 0.0, 9.0), &home),
             None
         );
-        let off = SimpleLimits::from_params(0.0, 0.0);
         assert_eq!(
-            check(&none, &off, &o(), &Vector3::new(5e3, 0.0, 500.0), &home),
+            check(
+                &none,
+                &lim_off(),
+                &o(),
+                &Vector3::new(5e3, 0.0, 500.0),
+                &home
+            ),
             None
         );
     }
 
+    /// The default parameters: no simple limits (0 = off).
+    fn lim_off() -> SimpleLimits {
+        crate::params::ParamTable::new().config().geofence.limits
+    }
+
     #[test]
-    fn monitor_fires_once_per_breach_and_actions_map_px4_values() {
+    fn monitor_fires_once_per_breach() {
         let mut m = Monitor::default();
         let b = Some(Breach::OutsideInclusion);
         assert_eq!(m.update(1.0, None), None);
@@ -747,17 +751,6 @@ mod tests {
         assert_eq!(m.breached_since_s(), Some(2.0));
         assert_eq!(m.update(3.0, None), None);
         assert_eq!(m.update(4.0, b), b, "a new breach after re-entering");
-        let want = [
-            Action::None,
-            Action::Warning,
-            Action::Hold,
-            Action::Return,
-            Action::Terminate,
-            Action::Land,
-        ];
-        for (v, a) in want.iter().enumerate() {
-            assert_eq!(Action::from_param(v as f64), *a);
-        }
     }
 
     #[test]

@@ -1,7 +1,7 @@
 //! Linear / nonlinear selection, fallback and bumpless transfer.
 //!
 //! Use: build one [`Switcher`] from a [`SwitcherConfig`], call [`Switcher::set_kind`] whenever the
-//! `MPC_CONTROLLER` parameter changes ([`ControllerKind::from_param`]: 0 linear, 1 nonlinear),
+//! `MPC_CONTROLLER` parameter changes (`params::Config`: 0 linear, 1 nonlinear),
 //! and [`Switcher::step`] every period exactly like `Cascade::step`.
 //!
 //! Bumpless transfer: whenever the controller that commands the rotors changes (a parameter
@@ -25,25 +25,6 @@ pub enum ControllerKind {
     Linear,
     /// The nonlinear MPC (`MPC_CONTROLLER = 1`).
     Nonlinear,
-}
-
-impl ControllerKind {
-    /// From the `MPC_CONTROLLER` parameter value; `None` for values outside {0, 1}.
-    pub fn from_param(value: i64) -> Option<Self> {
-        match value {
-            0 => Some(Self::Linear),
-            1 => Some(Self::Nonlinear),
-            _ => None,
-        }
-    }
-
-    /// The `MPC_CONTROLLER` parameter value.
-    pub fn to_param(self) -> i64 {
-        match self {
-            Self::Linear => 0,
-            Self::Nonlinear => 1,
-        }
-    }
 }
 
 /// Which controller produced a step's command.

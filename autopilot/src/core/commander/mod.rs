@@ -129,13 +129,10 @@ pub enum OffboardLossAction {
 }
 
 impl OffboardLossAction {
-    /// From the parameter value.
+    /// The `COM_OBL_RC_ACT` conversion of `params::config` (this shim goes when `Vehicle` reads
+    /// `params::Config`).
     pub fn from_param(v: f64) -> Self {
-        match v as i64 {
-            3 => OffboardLossAction::ReturnToLaunch,
-            4 => OffboardLossAction::Land,
-            _ => OffboardLossAction::Hold,
-        }
+        crate::params::config::offboard_loss_action(v as i64)
     }
 }
 
@@ -151,13 +148,10 @@ pub enum GcsLossAction {
 }
 
 impl GcsLossAction {
-    /// From the parameter value.
+    /// The `NAV_DLL_ACT` conversion of `params::config` (this shim goes when `Vehicle` reads
+    /// `params::Config`).
     pub fn from_param(v: f64) -> Self {
-        match v as i64 {
-            0 => GcsLossAction::Continue,
-            2 => GcsLossAction::Land,
-            _ => GcsLossAction::ReturnToLaunch,
-        }
+        crate::params::config::gcs_loss_action(v as i64)
     }
 }
 
@@ -967,22 +961,6 @@ mod tests {
         assert!(Denied::NoOffboardSignal("offboard")
             .to_string()
             .contains("setpoint"));
-        assert_eq!(
-            OffboardLossAction::from_param(0.0),
-            OffboardLossAction::Hold
-        );
-        assert_eq!(
-            OffboardLossAction::from_param(3.0),
-            OffboardLossAction::ReturnToLaunch
-        );
-        assert_eq!(
-            OffboardLossAction::from_param(4.0),
-            OffboardLossAction::Land
-        );
-        assert_eq!(
-            OffboardLossAction::from_param(5.0),
-            OffboardLossAction::Hold
-        );
     }
 
     #[test]
