@@ -585,13 +585,7 @@ pub fn preview_reference(
     n: usize,
     out: &mut Vec<RefPoint>,
 ) {
-    out.clear();
-    out.push(p.ref_point());
-    let mut q = *p;
-    for _ in 0..n {
-        step_reference(&mut q, sp, lim, ground_z, dt);
-        out.push(q.ref_point());
-    }
+    p.preview_by(n, out, |q| step_reference(q, sp, lim, ground_z, dt));
 }
 
 #[cfg(test)]

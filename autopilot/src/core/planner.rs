@@ -253,12 +253,20 @@ impl Planner {
         n: usize,
         out: &mut Vec<RefPoint>,
     ) {
+        let mut from = 0;
+        self.preview_by(n, out, |p| {
+            from += p.advance(&targets[from.min(targets.len())..], idle, dt_s);
+        });
+    }
+
+    /// The reference now and after each of `n` steps of `step` on a copy of it, written into
+    /// `out` (cleared first): the preview of any way of advancing the reference.
+    pub fn preview_by(&self, n: usize, out: &mut Vec<RefPoint>, mut step: impl FnMut(&mut Self)) {
         out.clear();
         out.push(self.ref_point());
         let mut p = *self;
-        let mut from = 0;
         for _ in 0..n {
-            from += p.advance(&targets[from.min(targets.len())..], idle, dt_s);
+            step(&mut p);
             out.push(p.ref_point());
         }
     }
