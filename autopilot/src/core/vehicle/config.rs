@@ -1,14 +1,14 @@
 //! Everything the vehicle and its modes read from the parameter table, read in one place.
 //!
-//! [`VehicleConfig::from_params`] is the only function of the vehicle that names a parameter; the
-//! modes get the struct in their context. (When `params/` builds typed configuration itself, this
-//! function is where it plugs in.)
+//! [`VehicleConfig::from_params`] takes the vehicle's part of the table's typed configuration
+//! (`params::Config`, where every name, sentinel and unit is resolved); the modes get the struct
+//! in their context. No parameter is named here.
 
+use crate::control::nmpc::ControllerKind;
 use crate::core::commander::{GcsLossAction, OffboardLossAction};
 use crate::core::geofence;
 use crate::core::mission::ValidationLimits;
 use crate::core::nav::NavConfig;
-use crate::core::planner::Limits;
 use crate::params::ParamTable;
 
 /// The vehicle's settings, from parameters.
@@ -35,36 +35,24 @@ pub struct VehicleConfig {
 }
 
 impl VehicleConfig {
-    /// From the table; `speed_override_m_s` (DO_CHANGE_SPEED) replaces `MPC_XY_CRUISE`.
+    /// The vehicle's view of the table's typed configuration ([`ParamTable::config`], built
+    /// once per accepted change); `speed_override_m_s` (DO_CHANGE_SPEED) replaces `MPC_XY_CRUISE`.
     pub fn from_params(p: &ParamTable, speed_override_m_s: Option<f64>) -> Self {
+        let c = p.config();
+        let mut nav = c.nav;
+        if let Some(v) = speed_override_m_s {
+            nav.limits.speed_xy_m_s = v;
+        }
         Self {
-            nav: NavConfig {
-                limits: Limits {
-                    speed_xy_m_s: speed_override_m_s.unwrap_or(p.get("MPC_XY_CRUISE")),
-                    speed_up_m_s: p.get("MPC_Z_VEL_UP"),
-                    speed_down_m_s: p.get("MPC_Z_VEL_DN"),
-                    accel_m_s2: p.get("MPC_ACC_MAX"),
-                    yaw_rate_rad_s: p.get("MPC_YAW_RATE").to_radians(),
-                },
-                accept_radius_m: p.get("NAV_ACC_RAD"),
-                takeoff_alt_m: p.get("MIS_TAKEOFF_ALT"),
-                rtl_alt_m: p.get("RTL_RETURN_ALT"),
-                land_speed_m_s: p.get("MPC_LAND_SPEED"),
-            },
-            offboard_loss_t_s: p.get("COM_OF_LOSS_T"),
-            offboard_loss_action: OffboardLossAction::from_param(p.get("COM_OBL_RC_ACT")),
-            gcs_loss_action: GcsLossAction::from_param(p.get("NAV_DLL_ACT")),
-            disarm_land_delay_s: p.get("COM_DISARM_LAND"),
-            mission_limits: ValidationLimits {
-                max_dist_m: p.get("MIS_DIST_MAX"),
-                max_alt_m: p.get("MIS_ALT_MAX"),
-            },
-            geofence_limits: geofence::SimpleLimits::from_params(
-                p.get("GF_MAX_HOR_DIST"),
-                p.get("GF_MAX_VER_DIST"),
-            ),
-            geofence_action: geofence::Action::from_param(p.get("GF_ACTION")),
-            nonlinear: p.get("MPC_CONTROLLER") as i64 == 1,
+            nav,
+            offboard_loss_t_s: c.failsafe.offboard_loss_timeout_s,
+            offboard_loss_action: c.failsafe.offboard_loss_action,
+            gcs_loss_action: c.failsafe.gcs_loss_action,
+            disarm_land_delay_s: c.commander.disarm_after_land_s,
+            mission_limits: c.mission,
+            geofence_limits: c.geofence.limits,
+            geofence_action: c.geofence.action,
+            nonlinear: c.controller.kind == ControllerKind::Nonlinear,
         }
     }
 }
@@ -79,7 +67,7 @@ mod tests {
     fn defaults_read_and_override_cruise_speed() {
         let p = ParamTable::new();
         let c = VehicleConfig::from_params(&p, None);
-        assert_eq!(c.nav.limits.speed_xy_m_s, p.get("MPC_XY_CRUISE"));
+        assert_eq!(c.nav, p.config().nav);
         let o = VehicleConfig::from_params(&p, Some(1.25));
         assert_eq!(o.nav.limits.speed_xy_m_s, 1.25);
         assert_eq!(o.nav.limits.speed_up_m_s, c.nav.limits.speed_up_m_s);

@@ -43,14 +43,14 @@ impl Vehicle {
             if let Some(sp) = &yaw_rate {
                 offboard::step_yaw(p, sp, lim, ts);
             }
-            if p.advance(&self.targets, ts) > 0 {
+            if p.advance(&self.targets, lim, ts) > 0 {
                 if let Activity::Mission(m) = &mut self.activity {
                     m.on_ref_passed();
                 }
                 self.targets.remove(0);
             }
         }
-        p.preview(&self.targets, ts, n, &mut self.refs);
+        p.preview(&self.targets, lim, ts, n, &mut self.refs);
         if let Some(sp) = &yaw_rate {
             let mut q = *p;
             for r in self.refs.iter_mut().skip(1) {
