@@ -14,6 +14,7 @@
 
 use autopilot::core::commander::State;
 use autopilot::core::controller;
+use autopilot::core::time::VehicleTime;
 use autopilot::core::vehicle::{Note, Request, Vehicle};
 use autopilot::params::{defs::DEFS, ParamDef, ParamKind, ParamTable};
 use quad_model::ix;
@@ -193,7 +194,7 @@ fn unbuildable_saved_set_starts_with_the_defaults_of_its_controller_parameters()
         return;
     }
     let mut v = Vehicle::new(p, common::ORIGIN);
-    v.on_state(0.0, quad_model::State12::zeros());
+    v.on_state(VehicleTime::ZERO, quad_model::State12::zeros());
     assert!(v.prearm().armable(), "{:?}", v.prearm().check());
     for (i, _) in zero {
         assert_eq!(v.params.value(i), DEFS[i].default, "{}", DEFS[i].name);

@@ -5,8 +5,9 @@
 
 use autopilot::core::commander::{Denied, NavMode, State};
 use autopilot::core::notice::Severity;
-use autopilot::core::offboard::{frame, mask, parse_local, Command, LocalFields};
+use autopilot::core::offboard::Command;
 use autopilot::core::vehicle::{Note, Request, Vehicle};
+use autopilot::io::offboard_parse::{frame, mask, parse_local, LocalFields};
 use nalgebra::Vector3;
 use quad_model::ix;
 

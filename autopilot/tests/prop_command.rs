@@ -15,6 +15,7 @@
 mod common;
 
 use autopilot::core::commander::LandedState;
+use autopilot::core::time::WallTime;
 use autopilot::io::command::{handle, Cmd, Pos};
 use autopilot::io::offboard::Offboard;
 use autopilot::io::telemetry::RateTable;
@@ -106,7 +107,7 @@ fn random_commands_and_setpoints_in_flight_never_break_the_rules() {
                 let m = setpoint(r);
                 let refused = off.refused;
                 let before = v.offboard_latest().copied();
-                let _ = off.on_message(&mut v, &m, wall);
+                let _ = off.on_message(&mut v, &m, WallTime::from_s(wall));
                 if off.refused > refused {
                     assert_eq!(
                         v.offboard_latest().copied(),
@@ -121,7 +122,7 @@ fn random_commands_and_setpoints_in_flight_never_break_the_rules() {
             } else {
                 let c = random_cmd(r);
                 let (armed, mode, landed) = (v.armed(), v.mode(), v.landed_state());
-                let reply = handle(&mut v, &mut rates, wall, &c);
+                let reply = handle(&mut v, &mut rates, &c);
                 let accepted = reply.result == MavResult::MAV_RESULT_ACCEPTED;
                 if !accepted {
                     assert!(

@@ -13,6 +13,7 @@
 
 use autopilot::core::geo::GeoPoint;
 use autopilot::core::mission::RawItem;
+use autopilot::core::time::{VehicleTime, WallTime};
 use autopilot::core::vehicle::Vehicle;
 use autopilot::io::mission_protocol::{MissionProtocol, Out, Peer, MAX_RETRIES, RETRY_S};
 use autopilot::params::ParamTable;
@@ -90,7 +91,7 @@ fn target(msg: &MavMessage) -> Option<u8> {
 #[test]
 fn two_peers_interleaving_never_mix_or_lose_the_stored_mission() {
     let mut v = Vehicle::new(ParamTable::new(), HOME);
-    v.on_state(0.0, quad_model::State12::zeros());
+    v.on_state(VehicleTime::ZERO, quad_model::State12::zeros());
     for_cases("mission protocol", 500, |r, _| {
         v.clear_mission();
         v.clear_fence();
@@ -170,14 +171,16 @@ fn two_peers_interleaving_never_mix_or_lose_the_stored_mission() {
                 }),
                 _ => {
                     now += r.gen_range(0.0..1.2);
-                    let out = p.on_tick(now);
+                    let out = p.on_tick(WallTime::from_s(now));
                     check_outputs(&out);
                     assert_eq!(v.mission().raw(), &before[..], "a tick changed the mission");
                     continue;
                 }
             };
             now += r.gen_range(0.0..0.05);
-            let out = p.on_message(now, peer, &msg, &mut v).unwrap_or_default();
+            let out = p
+                .on_message(WallTime::from_s(now), peer, &msg, &mut v)
+                .unwrap_or_default();
             if std::env::var_os("PROP_TRACE").is_some() {
                 eprintln!("{now:.2} peer {who}: {msg:?}\n    -> {out:?}");
             }
@@ -234,10 +237,10 @@ fn two_peers_interleaving_never_mix_or_lose_the_stored_mission() {
         // The peers go quiet: every transfer ends within the retries, with a final answer.
         for _ in 0..(MAX_RETRIES + 4) * 3 {
             now += RETRY_S;
-            check_outputs(&p.on_tick(now));
+            check_outputs(&p.on_tick(WallTime::from_s(now)));
         }
         now += 10.0;
-        check_outputs(&p.on_tick(now));
+        check_outputs(&p.on_tick(WallTime::from_s(now)));
         assert!(!p.busy(), "a transfer never ended");
     });
 }

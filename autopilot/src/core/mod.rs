@@ -1,5 +1,6 @@
 //! Commander, mission and reference path: pure, time passed in.
 
+pub mod battery;
 pub mod commander;
 pub mod controller;
 pub mod geo;
@@ -8,6 +9,7 @@ pub mod mission;
 pub mod nav;
 pub mod notice;
 pub mod offboard;
+pub mod origin;
 pub mod planner;
 pub mod time;
 pub mod vehicle;

@@ -948,9 +948,10 @@ impl Vehicle {
 
     // ---- the plant tick ---------------------------------------------------------------------
 
-    /// A new state from the plant at vehicle time `now_s`. Returns true when a control step is
+    /// A new state from the plant at vehicle time `now`. Returns true when a control step is
     /// due (the shell then calls [`Vehicle::control_step`], timing it).
-    pub fn on_state(&mut self, now_s: f64, x: State12) -> bool {
+    pub fn on_state(&mut self, now: crate::core::time::VehicleTime, x: State12) -> bool {
+        let now_s = now.as_s();
         if !x.iter().all(|v| v.is_finite()) {
             self.x = None;
             return false;
@@ -1267,7 +1268,7 @@ mod panic_tests {
         let model = quad_model::Params::nominal();
         let (mut x, mut t) = (State12::zeros(), 0.0);
         let tick = |v: &mut Vehicle, x: &mut State12, t: &mut f64| {
-            if v.on_state(*t, *x) {
+            if v.on_state(crate::core::time::VehicleTime::from_s(*t), *x) {
                 v.control_step();
             }
             let u = v.actuators();

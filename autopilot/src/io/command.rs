@@ -79,6 +79,15 @@ pub struct Reply {
     pub text: Option<Notice>,
 }
 
+/// The text for a COMMAND_LONG / COMMAND_INT whose command id (or a parameter's enum value) our
+/// dialect does not know: the ACK says UNSUPPORTED.
+pub fn unsupported(command: u16) -> Notice {
+    Notice::new(
+        Severity::Warning,
+        format!("command {command} not supported (or a parameter has no valid value)"),
+    )
+}
+
 fn ok() -> Reply {
     Reply {
         result: MavResult::MAV_RESULT_ACCEPTED,
@@ -110,8 +119,8 @@ fn finite(v: f32) -> Option<f64> {
     v.is_finite().then_some(v as f64)
 }
 
-/// Handle a command. `now_s` is wall clock (for the rate table).
-pub fn handle(v: &mut Vehicle, rates: &mut RateTable, now_s: f64, c: &Cmd) -> Reply {
+/// Handle a command; `rates` is the rate table of the link it came on.
+pub fn handle(v: &mut Vehicle, rates: &mut RateTable, c: &Cmd) -> Reply {
     use MavCmd::*;
     match c.command {
         MAV_CMD_COMPONENT_ARM_DISARM => arm_disarm(v, c),
@@ -128,7 +137,7 @@ pub fn handle(v: &mut Vehicle, rates: &mut RateTable, now_s: f64, c: &Cmd) -> Re
             follow: vec![Follow::AutopilotVersion],
             ..ok()
         },
-        MAV_CMD_SET_MESSAGE_INTERVAL => set_message_interval(rates, now_s, c),
+        MAV_CMD_SET_MESSAGE_INTERVAL => set_message_interval(rates, c),
         MAV_CMD_GET_MESSAGE_INTERVAL => match finite(c.p[0]) {
             Some(id) if (0.0..65536.0).contains(&id) => Reply {
                 follow: vec![Follow::MessageInterval(id as u32)],
@@ -294,17 +303,21 @@ fn request_message(v: &Vehicle, c: &Cmd) -> Reply {
             "REQUEST_MESSAGE: bad message id",
         );
     };
+    use mavlink::MessageData;
+    const AUTOPILOT_VERSION: u32 = AUTOPILOT_VERSION_DATA::ID;
+    const HOME_POSITION: u32 = HOME_POSITION_DATA::ID;
+    const MISSION_CURRENT: u32 = MISSION_CURRENT_DATA::ID;
     match id {
-        148 => Reply {
+        AUTOPILOT_VERSION => Reply {
             follow: vec![Follow::AutopilotVersion],
             ..ok()
         },
-        242 if v.home().is_none() => Reply {
+        HOME_POSITION if v.home().is_none() => Reply {
             result: MavResult::MAV_RESULT_TEMPORARILY_REJECTED,
             follow: vec![],
             text: None,
         },
-        42 => Reply {
+        MISSION_CURRENT => Reply {
             follow: vec![Follow::MissionCurrent],
             ..ok()
         },
@@ -323,7 +336,7 @@ fn request_message(v: &Vehicle, c: &Cmd) -> Reply {
     }
 }
 
-fn set_message_interval(rates: &mut RateTable, now_s: f64, c: &Cmd) -> Reply {
+fn set_message_interval(rates: &mut RateTable, c: &Cmd) -> Reply {
     let (Some(id), Some(us)) = (finite(c.p[0]), finite(c.p[1])) else {
         return refuse(
             MavResult::MAV_RESULT_DENIED,
@@ -336,7 +349,7 @@ fn set_message_interval(rates: &mut RateTable, now_s: f64, c: &Cmd) -> Reply {
             "SET_MESSAGE_INTERVAL: bad message id",
         );
     }
-    match rates.set_interval_us(id as u32, us, now_s) {
+    match rates.set_interval_us(id as u32, us) {
         Ok(()) => ok(),
         Err(_) => Reply {
             result: MavResult::MAV_RESULT_UNSUPPORTED,
@@ -558,7 +571,7 @@ mod tests {
         let mut v = vehicle();
         let mut rates = RateTable::new();
         for (what, c, want) in rows {
-            let r = handle(&mut v, &mut rates, 0.0, &c);
+            let r = handle(&mut v, &mut rates, &c);
             assert_eq!(r.result, want, "{what}: {:?}", r.text);
             if want != MAV_RESULT_ACCEPTED && want != MAV_RESULT_UNSUPPORTED {
                 assert!(r.text.is_some(), "{what}: a refusal says why");
@@ -576,7 +589,6 @@ mod tests {
         handle(
             &mut v,
             &mut rates,
-            0.0,
             &long(
                 MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
                 [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
@@ -586,7 +598,6 @@ mod tests {
         let r = handle(
             &mut v,
             &mut rates,
-            0.0,
             &long(
                 MavCmd::MAV_CMD_NAV_TAKEOFF,
                 [f32::NAN, 0.0, 0.0, f32::NAN, f32::NAN, f32::NAN, 6.0],
@@ -597,7 +608,6 @@ mod tests {
         let r = handle(
             &mut v,
             &mut rates,
-            0.0,
             &long(
                 MavCmd::MAV_CMD_NAV_TAKEOFF,
                 [f32::NAN, 0.0, 0.0, f32::NAN, f32::NAN, f32::NAN, 9000.0],

@@ -1,6 +1,6 @@
 //! The mission microservice (MISSION_INT variants) as a pure state machine: `(now, peer,
-//! message) -> replies`, plus `on_tick(now)` for the 0.5 s re-requests. Time is wall-clock
-//! seconds passed in (MAVSDK's timeouts are wall clock).
+//! message) -> replies`, plus `on_tick(now)` for the 0.5 s re-requests. Time is the shell's wall
+//! clock ([`WallTime`]) passed in (MAVSDK's timeouts are wall clock).
 //!
 //! Uploads are validated item by item as they arrive and again as a whole before anything is
 //! stored; a refusal leaves the stored mission unchanged and says why (MISSION_ACK + STATUSTEXT).
@@ -13,6 +13,7 @@ use crate::core::geofence;
 use crate::core::mission::item::ItemError;
 use crate::core::mission::RawItem;
 use crate::core::notice::{Notice, Severity};
+use crate::core::time::WallTime;
 use crate::core::vehicle::Vehicle;
 use crate::io::wire::Unparsed;
 use mavlink::dialects::common::*;
@@ -142,13 +143,13 @@ enum Xfer {
         kind: Kind,
         count: u16,
         items: Vec<RawItem>,
-        last_tx_s: f64,
+        last_tx: WallTime,
         retries: u32,
     },
     Download {
         peer: Peer,
         mission_type: MavMissionType,
-        last_rx_s: f64,
+        last_rx: WallTime,
     },
 }
 
@@ -273,167 +274,164 @@ impl MissionProtocol {
         self.xfer != Xfer::Idle
     }
 
-    /// Handle one mission message. Returns None if it isn't a mission message.
+    /// Handle one mission message at wall time `now`. Returns None if it isn't a mission message.
     pub fn on_message(
         &mut self,
-        now_s: f64,
+        now: WallTime,
         peer: Peer,
         msg: &MavMessage,
         v: &mut Vehicle,
     ) -> Option<Vec<Out>> {
         let mut out = vec![];
         match msg {
-            MavMessage::MISSION_COUNT(m) => {
-                let Some(kind) = Kind::of(m.mission_type) else {
-                    out.push(Out::Text(Notice::new(
-                        Severity::Warning,
-                        format!("upload of mission type {:?} not supported", m.mission_type),
-                    )));
-                    out.push(ack(
-                        peer,
-                        MavMissionResult::MAV_MISSION_UNSUPPORTED,
-                        m.mission_type,
-                    ));
-                    return Some(out);
-                };
-                if let Xfer::Upload {
-                    peer: p,
-                    kind: k,
-                    count,
-                    items,
-                    ..
-                } = &self.xfer
-                {
-                    if *p == peer && *k == kind && *count == m.count && items.is_empty() {
-                        // Resent COUNT: our first request was lost.
-                        out.push(request(peer, 0, kind));
-                        return Some(out);
-                    }
-                }
-                if m.count == 0 {
-                    match kind.store(v, vec![]) {
-                        Ok(()) => out.push(ack(
-                            peer,
-                            MavMissionResult::MAV_MISSION_ACCEPTED,
-                            m.mission_type,
-                        )),
-                        Err(e) => out.push(ack(peer, result_of(&e), m.mission_type)),
-                    }
-                    self.xfer = Xfer::Idle;
-                    return Some(out);
-                }
-                if m.count > MAX_ITEMS {
-                    out.push(Out::Text(Notice::new(
-                        Severity::Error,
-                        format!(
-                            "{} refused: {} items, at most {MAX_ITEMS}",
-                            kind.name(),
-                            m.count
-                        ),
-                    )));
-                    out.push(ack(
-                        peer,
-                        MavMissionResult::MAV_MISSION_NO_SPACE,
-                        m.mission_type,
-                    ));
-                    return Some(out);
-                }
-                self.xfer = Xfer::Upload {
-                    peer,
-                    kind,
-                    count: m.count,
-                    items: Vec::with_capacity(m.count as usize),
-                    last_tx_s: now_s,
-                    retries: 0,
-                };
-                self.last_upload = None;
-                out.push(request(peer, 0, kind));
-            }
+            MavMessage::MISSION_COUNT(m) => self.on_count(now, peer, m, v, &mut out),
             MavMessage::MISSION_ITEM_INT(m) => {
-                self.on_item(now_s, peer, raw_from_int(m), m.mission_type, v, &mut out)
+                self.on_item(now, peer, raw_from_int(m), m.mission_type, v, &mut out)
             }
             MavMessage::MISSION_ITEM(m) => {
-                self.on_item(now_s, peer, raw_from_float(m), m.mission_type, v, &mut out)
+                self.on_item(now, peer, raw_from_float(m), m.mission_type, v, &mut out)
             }
-            MavMessage::MISSION_REQUEST_LIST(m) => {
-                let (n, id) = match Kind::of(m.mission_type) {
-                    Some(k) => {
-                        let (items, id) = k.stored(v);
-                        (items.len() as u16, id)
-                    }
-                    None => (0, 0),
-                };
-                out.push(Out::Send(
-                    peer,
-                    MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
-                        count: n,
-                        target_system: peer.sysid,
-                        target_component: peer.compid,
-                        mission_type: m.mission_type,
-                        opaque_id: id,
-                    }),
-                ));
-                if n > 0 && !matches!(self.xfer, Xfer::Upload { .. }) {
-                    self.xfer = Xfer::Download {
-                        peer,
-                        mission_type: m.mission_type,
-                        last_rx_s: now_s,
-                    };
-                }
-            }
+            MavMessage::MISSION_REQUEST_LIST(m) => self.on_request_list(now, peer, m, v, &mut out),
             MavMessage::MISSION_REQUEST_INT(m) => {
-                self.on_request(now_s, peer, m.seq, m.mission_type, false, v, &mut out)
+                self.on_request(now, peer, m.seq, m.mission_type, false, v, &mut out)
             }
             MavMessage::MISSION_REQUEST(m) => {
-                self.on_request(now_s, peer, m.seq, m.mission_type, true, v, &mut out)
+                self.on_request(now, peer, m.seq, m.mission_type, true, v, &mut out)
             }
-            MavMessage::MISSION_ACK(m) => match &self.xfer {
-                Xfer::Download { peer: p, .. } if *p == peer => self.xfer = Xfer::Idle,
-                Xfer::Upload { peer: p, .. } if *p == peer => {
-                    out.push(Out::Text(Notice::new(
-                        Severity::Warning,
-                        format!(
-                            "mission upload cancelled by the ground station ({:?})",
-                            m.mavtype
-                        ),
-                    )));
-                    self.xfer = Xfer::Idle;
-                }
-                _ => {}
-            },
-            MavMessage::MISSION_CLEAR_ALL(m) => {
-                let kinds: &[Kind] = match Kind::of(m.mission_type) {
-                    Some(Kind::Mission) => &[Kind::Mission],
-                    Some(Kind::Fence) => &[Kind::Fence],
-                    Some(Kind::Rally) => &[Kind::Rally],
-                    // ALL clears the three.
-                    None => &[Kind::Mission, Kind::Fence, Kind::Rally],
-                };
-                for k in kinds {
-                    k.clear(v);
-                }
-                out.push(ack(
-                    peer,
-                    MavMissionResult::MAV_MISSION_ACCEPTED,
-                    m.mission_type,
-                ));
-            }
-            MavMessage::MISSION_SET_CURRENT(m) => {
-                if !v.set_current(m.seq) {
-                    out.push(Out::Text(Notice::new(
-                        Severity::Warning,
-                        format!(
-                            "set current {} refused: mission has {} items",
-                            m.seq,
-                            v.mission().len()
-                        ),
-                    )));
-                }
-                // The shell sends MISSION_CURRENT on the vehicle's CurrentChanged note (or now).
-            }
+            MavMessage::MISSION_ACK(m) => self.on_ack(peer, m, &mut out),
+            MavMessage::MISSION_CLEAR_ALL(m) => on_clear_all(peer, m, v, &mut out),
+            MavMessage::MISSION_SET_CURRENT(m) => on_set_current(m, v, &mut out),
             _ => return None,
         }
         Some(out)
+    }
+
+    /// MISSION_COUNT: an upload starts (or a resent COUNT is answered again).
+    fn on_count(
+        &mut self,
+        now: WallTime,
+        peer: Peer,
+        m: &MISSION_COUNT_DATA,
+        v: &mut Vehicle,
+        out: &mut Vec<Out>,
+    ) {
+        let Some(kind) = Kind::of(m.mission_type) else {
+            out.push(Out::Text(Notice::new(
+                Severity::Warning,
+                format!("upload of mission type {:?} not supported", m.mission_type),
+            )));
+            out.push(ack(
+                peer,
+                MavMissionResult::MAV_MISSION_UNSUPPORTED,
+                m.mission_type,
+            ));
+            return;
+        };
+        if let Xfer::Upload {
+            peer: p,
+            kind: k,
+            count,
+            items,
+            ..
+        } = &self.xfer
+        {
+            if *p == peer && *k == kind && *count == m.count && items.is_empty() {
+                // Resent COUNT: our first request was lost.
+                out.push(request(peer, 0, kind));
+                return;
+            }
+        }
+        if m.count == 0 {
+            match kind.store(v, vec![]) {
+                Ok(()) => out.push(ack(
+                    peer,
+                    MavMissionResult::MAV_MISSION_ACCEPTED,
+                    m.mission_type,
+                )),
+                Err(e) => out.push(ack(peer, result_of(&e), m.mission_type)),
+            }
+            self.xfer = Xfer::Idle;
+            return;
+        }
+        if m.count > MAX_ITEMS {
+            out.push(Out::Text(Notice::new(
+                Severity::Error,
+                format!(
+                    "{} refused: {} items, at most {MAX_ITEMS}",
+                    kind.name(),
+                    m.count
+                ),
+            )));
+            out.push(ack(
+                peer,
+                MavMissionResult::MAV_MISSION_NO_SPACE,
+                m.mission_type,
+            ));
+            return;
+        }
+        self.xfer = Xfer::Upload {
+            peer,
+            kind,
+            count: m.count,
+            items: Vec::with_capacity(m.count as usize),
+            last_tx: now,
+            retries: 0,
+        };
+        self.last_upload = None;
+        out.push(request(peer, 0, kind));
+    }
+
+    /// MISSION_REQUEST_LIST: the count of a list, and a download starts.
+    fn on_request_list(
+        &mut self,
+        now: WallTime,
+        peer: Peer,
+        m: &MISSION_REQUEST_LIST_DATA,
+        v: &Vehicle,
+        out: &mut Vec<Out>,
+    ) {
+        let (n, id) = match Kind::of(m.mission_type) {
+            Some(k) => {
+                let (items, id) = k.stored(v);
+                (items.len() as u16, id)
+            }
+            None => (0, 0),
+        };
+        out.push(Out::Send(
+            peer,
+            MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
+                count: n,
+                target_system: peer.sysid,
+                target_component: peer.compid,
+                mission_type: m.mission_type,
+                opaque_id: id,
+            }),
+        ));
+        if n > 0 && !matches!(self.xfer, Xfer::Upload { .. }) {
+            self.xfer = Xfer::Download {
+                peer,
+                mission_type: m.mission_type,
+                last_rx: now,
+            };
+        }
+    }
+
+    /// MISSION_ACK from the ground station: a download is done, or an upload cancelled.
+    fn on_ack(&mut self, peer: Peer, m: &MISSION_ACK_DATA, out: &mut Vec<Out>) {
+        match &self.xfer {
+            Xfer::Download { peer: p, .. } if *p == peer => self.xfer = Xfer::Idle,
+            Xfer::Upload { peer: p, .. } if *p == peer => {
+                out.push(Out::Text(Notice::new(
+                    Severity::Warning,
+                    format!(
+                        "mission upload cancelled by the ground station ({:?})",
+                        m.mavtype
+                    ),
+                )));
+                self.xfer = Xfer::Idle;
+            }
+            _ => {}
+        }
     }
 
     /// A mission message our dialect could not parse: an item whose frame, command or mission
@@ -508,7 +506,7 @@ impl MissionProtocol {
 
     fn on_item(
         &mut self,
-        now_s: f64,
+        now: WallTime,
         peer: Peer,
         raw: RawItem,
         mt: MavMissionType,
@@ -520,7 +518,7 @@ impl MissionProtocol {
             kind,
             count,
             items,
-            last_tx_s,
+            last_tx,
             retries,
         } = &mut self.xfer
         else {
@@ -545,7 +543,7 @@ impl MissionProtocol {
         if raw.seq != expected || mt != kind.wire() {
             // Duplicate, out of order or of another list: ask again for the one we need.
             out.push(request(peer, expected, kind));
-            *last_tx_s = now_s;
+            *last_tx = now;
             return;
         }
         if let Err(e) = kind.check(v, &raw) {
@@ -561,7 +559,7 @@ impl MissionProtocol {
         }
         items.push(raw);
         *retries = 0;
-        *last_tx_s = now_s;
+        *last_tx = now;
         if items.len() < *count as usize {
             out.push(request(peer, items.len() as u16, kind));
             return;
@@ -592,7 +590,7 @@ impl MissionProtocol {
     #[allow(clippy::too_many_arguments)]
     fn on_request(
         &mut self,
-        now_s: f64,
+        now: WallTime,
         peer: Peer,
         seq: u16,
         mt: MavMissionType,
@@ -600,8 +598,8 @@ impl MissionProtocol {
         v: &Vehicle,
         out: &mut Vec<Out>,
     ) {
-        if let Xfer::Download { last_rx_s, .. } = &mut self.xfer {
-            *last_rx_s = now_s;
+        if let Xfer::Download { last_rx, .. } = &mut self.xfer {
+            *last_rx = now;
         }
         let Some(kind) = Kind::of(mt) else {
             out.push(ack(peer, MavMissionResult::MAV_MISSION_UNSUPPORTED, mt));
@@ -654,7 +652,7 @@ impl MissionProtocol {
     }
 
     /// Timeouts and re-requests.
-    pub fn on_tick(&mut self, now_s: f64) -> Vec<Out> {
+    pub fn on_tick(&mut self, now: WallTime) -> Vec<Out> {
         let mut out = vec![];
         match &mut self.xfer {
             Xfer::Idle => {}
@@ -662,11 +660,11 @@ impl MissionProtocol {
                 peer,
                 kind,
                 items,
-                last_tx_s,
+                last_tx,
                 retries,
                 ..
             } => {
-                if now_s - *last_tx_s >= RETRY_S {
+                if now.since(*last_tx) >= RETRY_S {
                     if *retries >= MAX_RETRIES {
                         out.push(Out::Text(Notice::new(
                             Severity::Warning,
@@ -684,18 +682,18 @@ impl MissionProtocol {
                         self.xfer = Xfer::Idle;
                     } else {
                         *retries += 1;
-                        *last_tx_s = now_s;
+                        *last_tx = now;
                         out.push(request(*peer, items.len() as u16, *kind));
                     }
                 }
             }
             Xfer::Download {
-                last_rx_s,
+                last_rx,
                 mission_type,
                 ..
             } => {
                 let _ = mission_type;
-                if now_s - *last_rx_s > DOWNLOAD_IDLE_S {
+                if now.since(*last_rx) > DOWNLOAD_IDLE_S {
                     self.xfer = Xfer::Idle;
                 }
             }
@@ -704,9 +702,47 @@ impl MissionProtocol {
     }
 }
 
+/// MISSION_CLEAR_ALL: the list of its type (ALL: the three) is cleared.
+fn on_clear_all(peer: Peer, m: &MISSION_CLEAR_ALL_DATA, v: &mut Vehicle, out: &mut Vec<Out>) {
+    let kinds: &[Kind] = match Kind::of(m.mission_type) {
+        Some(Kind::Mission) => &[Kind::Mission],
+        Some(Kind::Fence) => &[Kind::Fence],
+        Some(Kind::Rally) => &[Kind::Rally],
+        // ALL clears the three.
+        None => &[Kind::Mission, Kind::Fence, Kind::Rally],
+    };
+    for k in kinds {
+        k.clear(v);
+    }
+    out.push(ack(
+        peer,
+        MavMissionResult::MAV_MISSION_ACCEPTED,
+        m.mission_type,
+    ));
+}
+
+/// MISSION_SET_CURRENT: refused with a text if out of range (the shell sends MISSION_CURRENT).
+fn on_set_current(m: &MISSION_SET_CURRENT_DATA, v: &mut Vehicle, out: &mut Vec<Out>) {
+    if !v.set_current(m.seq) {
+        out.push(Out::Text(Notice::new(
+            Severity::Warning,
+            format!(
+                "set current {} refused: mission has {} items",
+                m.seq,
+                v.mission().len()
+            ),
+        )));
+    }
+    // The shell sends MISSION_CURRENT on the vehicle's CurrentChanged note (or now).
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn at(s: f64) -> WallTime {
+        WallTime::from_s(s)
+    }
 
     const GCS: Peer = Peer {
         link: 0,
@@ -766,14 +802,14 @@ mod tests {
     fn upload(p: &mut MissionProtocol, v: &mut Vehicle, items: &[MavMessage]) -> Vec<Out> {
         let mut all = p
             .on_message(
-                0.0,
+                at(0.0),
                 GCS,
                 &count(items.len() as u16, MavMissionType::MAV_MISSION_TYPE_MISSION),
                 v,
             )
             .unwrap();
         for it in items {
-            all.extend(p.on_message(0.1, GCS, it, v).unwrap());
+            all.extend(p.on_message(at(0.1), GCS, it, v).unwrap());
         }
         all
     }
@@ -792,7 +828,7 @@ mod tests {
             target_component: 1,
             mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
         });
-        let out = p.on_message(1.0, GCS, &list, &mut v).unwrap();
+        let out = p.on_message(at(1.0), GCS, &list, &mut v).unwrap();
         assert!(matches!(&out[0], Out::Send(_, MavMessage::MISSION_COUNT(c)) if c.count == 2));
         for (seq, sent) in items.iter().enumerate() {
             let req = MavMessage::MISSION_REQUEST_INT(MISSION_REQUEST_INT_DATA {
@@ -801,7 +837,7 @@ mod tests {
                 target_component: 1,
                 mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
             });
-            let out = p.on_message(1.1, GCS, &req, &mut v).unwrap();
+            let out = p.on_message(at(1.1), GCS, &req, &mut v).unwrap();
             let (
                 Out::Send(_, MavMessage::MISSION_ITEM_INT(got)),
                 MavMessage::MISSION_ITEM_INT(want),
@@ -881,19 +917,19 @@ mod tests {
     fn timeouts_re_request_then_give_up() {
         let (mut p, mut v) = (MissionProtocol::default(), vehicle());
         p.on_message(
-            0.0,
+            at(0.0),
             GCS,
             &count(2, MavMissionType::MAV_MISSION_TYPE_MISSION),
             &mut v,
         )
         .unwrap();
-        p.on_message(0.1, GCS, &item(0, 0.0001, 5.0), &mut v)
+        p.on_message(at(0.1), GCS, &item(0, 0.0001, 5.0), &mut v)
             .unwrap();
         let mut re = vec![];
         let mut t = 0.1;
         while p.busy() && t < 10.0 {
             t += 0.05;
-            re.extend(p.on_tick(t));
+            re.extend(p.on_tick(at(t)));
         }
         assert_eq!(
             requests(&re),
@@ -912,36 +948,36 @@ mod tests {
         let (mut p, mut v) = (MissionProtocol::default(), vehicle());
         let c = count(2, MavMissionType::MAV_MISSION_TYPE_MISSION);
         assert_eq!(
-            requests(&p.on_message(0.0, GCS, &c, &mut v).unwrap()),
+            requests(&p.on_message(at(0.0), GCS, &c, &mut v).unwrap()),
             vec![0]
         );
         assert_eq!(
-            requests(&p.on_message(0.5, GCS, &c, &mut v).unwrap()),
+            requests(&p.on_message(at(0.5), GCS, &c, &mut v).unwrap()),
             vec![0],
             "resent COUNT: request 0 again"
         );
         assert_eq!(
             requests(
-                &p.on_message(0.6, GCS, &item(0, 0.0001, 5.0), &mut v)
+                &p.on_message(at(0.6), GCS, &item(0, 0.0001, 5.0), &mut v)
                     .unwrap()
             ),
             vec![1]
         );
         assert_eq!(
             requests(
-                &p.on_message(0.7, GCS, &item(0, 0.0001, 5.0), &mut v)
+                &p.on_message(at(0.7), GCS, &item(0, 0.0001, 5.0), &mut v)
                     .unwrap()
             ),
             vec![1],
             "duplicate item"
         );
         let out = p
-            .on_message(0.8, GCS, &item(1, 0.0002, 5.0), &mut v)
+            .on_message(at(0.8), GCS, &item(1, 0.0002, 5.0), &mut v)
             .unwrap();
         assert_eq!(acks(&out), vec![MavMissionResult::MAV_MISSION_ACCEPTED]);
         // Our ACK got lost: the last item is resent, we ACK again.
         let out = p
-            .on_message(1.3, GCS, &item(1, 0.0002, 5.0), &mut v)
+            .on_message(at(1.3), GCS, &item(1, 0.0002, 5.0), &mut v)
             .unwrap();
         assert_eq!(acks(&out), vec![MavMissionResult::MAV_MISSION_ACCEPTED]);
     }
@@ -958,12 +994,12 @@ mod tests {
                 target_component: 1,
                 mission_type: t,
             });
-            let out = p.on_message(0.0, GCS, &list, &mut v).unwrap();
+            let out = p.on_message(at(0.0), GCS, &list, &mut v).unwrap();
             assert!(
                 matches!(&out[0], Out::Send(_, MavMessage::MISSION_COUNT(c)) if c.count == 0 && c.mission_type == t)
             );
             assert_eq!(
-                acks(&p.on_message(0.0, GCS, &count(0, t), &mut v).unwrap()),
+                acks(&p.on_message(at(0.0), GCS, &count(0, t), &mut v).unwrap()),
                 vec![MavMissionResult::MAV_MISSION_ACCEPTED]
             );
         }
@@ -979,9 +1015,9 @@ mod tests {
                 target_component: 1,
             })
         };
-        p.on_message(0.0, GCS, &sc(1), &mut v).unwrap();
+        p.on_message(at(0.0), GCS, &sc(1), &mut v).unwrap();
         assert_eq!(v.mission_current(), 1);
-        let out = p.on_message(0.0, GCS, &sc(9), &mut v).unwrap();
+        let out = p.on_message(at(0.0), GCS, &sc(9), &mut v).unwrap();
         assert!(matches!(&out[0], Out::Text(..)));
         assert_eq!(v.mission_current(), 1);
         let clear = MavMessage::MISSION_CLEAR_ALL(MISSION_CLEAR_ALL_DATA {
@@ -990,7 +1026,7 @@ mod tests {
             mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
         });
         assert_eq!(
-            acks(&p.on_message(0.0, GCS, &clear, &mut v).unwrap()),
+            acks(&p.on_message(at(0.0), GCS, &clear, &mut v).unwrap()),
             vec![MavMissionResult::MAV_MISSION_ACCEPTED]
         );
         assert!(v.mission().is_empty());
@@ -1045,13 +1081,13 @@ mod tests {
         items: &[MavMessage],
     ) -> Vec<Out> {
         let mut all = p
-            .on_message(0.0, GCS, &count(items.len() as u16, t), v)
+            .on_message(at(0.0), GCS, &count(items.len() as u16, t), v)
             .unwrap();
         for it in items {
             if !acks(&all).is_empty() {
                 break; // a client stops at the first ACK
             }
-            all.extend(p.on_message(0.1, GCS, it, v).unwrap());
+            all.extend(p.on_message(at(0.1), GCS, it, v).unwrap());
         }
         all
     }
@@ -1066,7 +1102,7 @@ mod tests {
             target_component: 1,
             mission_type: t,
         });
-        let out = p.on_message(1.0, GCS, &list, v).unwrap();
+        let out = p.on_message(at(1.0), GCS, &list, v).unwrap();
         let Out::Send(_, MavMessage::MISSION_COUNT(c)) = &out[0] else {
             panic!("{out:?}")
         };
@@ -1079,7 +1115,7 @@ mod tests {
                     target_component: 1,
                     mission_type: t,
                 });
-                let out = p.on_message(1.1, GCS, &req, v).unwrap();
+                let out = p.on_message(at(1.1), GCS, &req, v).unwrap();
                 let Out::Send(_, MavMessage::MISSION_ITEM_INT(got)) = &out[0] else {
                     panic!("{out:?}")
                 };
@@ -1146,14 +1182,14 @@ mod tests {
             })
         };
         let out = p
-            .on_message(2.0, GCS, &clear(MAV_MISSION_TYPE_FENCE), &mut v)
+            .on_message(at(2.0), GCS, &clear(MAV_MISSION_TYPE_FENCE), &mut v)
             .unwrap();
         assert_eq!(acks(&out), vec![MavMissionResult::MAV_MISSION_ACCEPTED]);
         assert!(v.fence().get().is_empty() && v.fence().raw().is_empty());
         assert_eq!((v.rally().get().len(), v.mission().len()), (2, 1));
         upload_typed(&mut p, &mut v, MAV_MISSION_TYPE_FENCE, &fence);
         let out = p
-            .on_message(2.0, GCS, &clear(MAV_MISSION_TYPE_ALL), &mut v)
+            .on_message(at(2.0), GCS, &clear(MAV_MISSION_TYPE_ALL), &mut v)
             .unwrap();
         assert_eq!(acks(&out), vec![MavMissionResult::MAV_MISSION_ACCEPTED]);
         assert!(v.fence().raw().is_empty() && v.rally().raw().is_empty() && v.mission().is_empty());
@@ -1266,7 +1302,7 @@ mod tests {
             v.request(Request::Arm).unwrap();
             v.request(Request::MissionStart { first: None }).unwrap();
             assert_eq!(v.state(), State::Mission);
-            let out = p.on_message(1.0, GCS, &msg, &mut v).unwrap();
+            let out = p.on_message(at(1.0), GCS, &msg, &mut v).unwrap();
             outcomes.push((acks(&out), v.state(), v.mission().len(), v.armed()));
         }
         assert_eq!(
@@ -1308,7 +1344,7 @@ mod tests {
         for (u, want, mt) in cases {
             let out = p
                 .on_message(
-                    0.0,
+                    at(0.0),
                     GCS,
                     &count(2, MavMissionType::MAV_MISSION_TYPE_MISSION),
                     &mut v,

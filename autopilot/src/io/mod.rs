@@ -9,18 +9,27 @@
 //! - [`gcs_link`]: one bound socket per ground-station peer (who may take it).
 //! - [`signing`]: MAVLink 2 message signing on the ground-station links (pure);
 //!   [`signing_key_file`] keeps the key.
-//! - [`command`], [`mission_protocol`], [`param_protocol`], [`offboard`]: the microservices (pure).
-//! - [`telemetry`]: one file per stream and the per-link rate table.
+//! - [`command`], [`mission_protocol`], [`param_protocol`], [`offboard`] (wire parsing in
+//!   [`offboard_parse`]): the microservices (pure).
+//! - [`set_mode`], [`ping`], [`ftp`] (a NAK), [`autopilot_version`], [`setup_signing`]: the
+//!   single-message handlers (pure: message in, reply out).
+//! - [`telemetry`]: one file per stream, the per-link rate table and the telemetry clock.
 //! - [`statustext`]: a core notice as STATUSTEXT frames.
 //! - [`text_budget`]: the rate limit on STATUSTEXTs that answer ground-station traffic.
-//! - [`shell`]: the one task that owns the sockets and the vehicle.
+//! - [`shell`]: the one task that owns the sockets, the clocks and the vehicle, and dispatches.
 
+pub mod autopilot_version;
 pub mod command;
+pub mod ftp;
 pub mod gcs_link;
 pub mod mission_protocol;
 pub mod offboard;
+pub mod offboard_parse;
 pub mod param_protocol;
+pub mod ping;
 pub mod plant_link;
+pub mod set_mode;
+pub mod setup_signing;
 pub mod shell;
 pub mod signing;
 pub mod signing_key_file;
@@ -33,6 +42,7 @@ pub mod wire;
 #[cfg(test)]
 pub(crate) mod testing {
     use crate::core::geo::GeoPoint;
+    use crate::core::time::VehicleTime;
     use crate::core::vehicle::Vehicle;
     use crate::params::ParamTable;
 
@@ -46,7 +56,7 @@ pub(crate) mod testing {
     /// A vehicle with default parameters at rest at [`HOME`], with its first estimate.
     pub fn vehicle() -> Vehicle {
         let mut v = Vehicle::new(ParamTable::new(), HOME);
-        v.on_state(0.0, quad_model::State12::zeros());
+        v.on_state(VehicleTime::ZERO, quad_model::State12::zeros());
         v
     }
 }

@@ -1,13 +1,14 @@
-//! The offboard microservice: SET_POSITION_TARGET_LOCAL_NED (84) and
-//! SET_POSITION_TARGET_GLOBAL_INT (86) in, turned into core setpoints (unit conversions here
-//! only: 1e-7 deg integers); SET_ATTITUDE_TARGET (82) refused. Refusals go out as STATUSTEXT at
+//! The offboard microservice: SET_POSITION_TARGET_LOCAL_NED and SET_POSITION_TARGET_GLOBAL_INT
+//! in, read by [`offboard_parse`] into core setpoints (unit conversions here only: 1e-7 deg
+//! integers); SET_ATTITUDE_TARGET refused. Refusals go out as STATUSTEXT at
 //! most once per [`TEXT_INTERVAL_S`] per kind of refusal (clients stream at 20 Hz), and a refused
 //! message never refreshes the stream. Messages for another system never reach this file (the
 //! shell drops them, as PX4 does).
 
 use crate::core::notice::{Notice, Severity};
-use crate::core::offboard::{self, GlobalFields, LocalFields, Refusal};
+use crate::core::time::WallTime;
 use crate::core::vehicle::Vehicle;
+use crate::io::offboard_parse::{self, GlobalFields, LocalFields, Refusal};
 use mavlink::dialects::common::*;
 
 /// Minimum wall time between two STATUSTEXTs about the same kind of refusal, s.
@@ -16,20 +17,27 @@ pub const TEXT_INTERVAL_S: f64 = 5.0;
 /// Rate limit for refusal texts, keyed by the refusal's kind.
 #[derive(Debug, Default)]
 pub struct Offboard {
-    last_text: Vec<(std::mem::Discriminant<Refusal>, f64)>,
+    last_text: Vec<(std::mem::Discriminant<Refusal>, WallTime)>,
     /// Refused messages so far (for logs and tests).
     pub refused: u64,
 }
 
 impl Offboard {
-    /// Handle a setpoint message at wall time `now_s`. Returns a STATUSTEXT when one is due;
+    /// Handle a setpoint message at wall time `now`. Returns a STATUSTEXT when one is due;
     /// None for messages that are not ours.
-    pub fn on_message(&mut self, v: &mut Vehicle, msg: &MavMessage, now_s: f64) -> Option<Notice> {
+    pub fn on_message(
+        &mut self,
+        v: &mut Vehicle,
+        msg: &MavMessage,
+        now: WallTime,
+    ) -> Option<Notice> {
         let r = match msg {
-            MavMessage::SET_POSITION_TARGET_LOCAL_NED(m) => offboard::parse_local(&local_fields(m)),
+            MavMessage::SET_POSITION_TARGET_LOCAL_NED(m) => {
+                offboard_parse::parse_local(&local_fields(m))
+            }
             MavMessage::SET_POSITION_TARGET_GLOBAL_INT(m) => {
                 let home = v.home().map(|h| h.geo.alt_amsl_m);
-                offboard::parse_global(&global_fields(m), v.origin(), home)
+                offboard_parse::parse_global(&global_fields(m), v.origin(), home)
             }
             MavMessage::SET_ATTITUDE_TARGET(_) => Err(Refusal::Attitude),
             _ => return None,
@@ -41,22 +49,22 @@ impl Offboard {
             }
             Err(e) => {
                 self.refused += 1;
-                self.text_due(&e, now_s)
+                self.text_due(&e, now)
                     .then(|| Notice::new(Severity::Warning, e.to_string()))
             }
         }
     }
 
-    fn text_due(&mut self, e: &Refusal, now_s: f64) -> bool {
+    fn text_due(&mut self, e: &Refusal, now: WallTime) -> bool {
         let kind = std::mem::discriminant(e);
         match self.last_text.iter_mut().find(|(k, _)| *k == kind) {
-            Some((_, t)) if now_s - *t < TEXT_INTERVAL_S => false,
+            Some((_, t)) if now.since(*t) < TEXT_INTERVAL_S => false,
             Some((_, t)) => {
-                *t = now_s;
+                *t = now;
                 true
             }
             None => {
-                self.last_text.push((kind, now_s));
+                self.last_text.push((kind, now));
                 true
             }
         }
@@ -138,7 +146,9 @@ mod tests {
         let mut texts = 0;
         for t in 0..40 {
             for m in &bad {
-                if o.on_message(&mut v, m, t as f64 * 0.05).is_some() {
+                if o.on_message(&mut v, m, WallTime::from_s(t as f64 * 0.05))
+                    .is_some()
+                {
                     texts += 1;
                 }
             }
@@ -150,10 +160,16 @@ mod tests {
         );
         assert!(!v.offboard_signal(), "refused setpoints are not a stream");
         // Later, the same refusal is reported again.
-        assert!(o.on_message(&mut v, &bad[0], 10.0).is_some());
+        assert!(o
+            .on_message(&mut v, &bad[0], WallTime::from_s(10.0))
+            .is_some());
         // A MAVSDK position setpoint is.
         assert!(o
-            .on_message(&mut v, &local(MavFrame::MAV_FRAME_LOCAL_NED, 0x0df8), 10.0)
+            .on_message(
+                &mut v,
+                &local(MavFrame::MAV_FRAME_LOCAL_NED, 0x0df8),
+                WallTime::from_s(10.0)
+            )
             .is_none());
         assert!(v.offboard_signal());
         let sp = v.offboard_latest().unwrap();
@@ -162,7 +178,7 @@ mod tests {
             .on_message(
                 &mut v,
                 &MavMessage::HEARTBEAT(HEARTBEAT_DATA::default()),
-                0.0
+                WallTime::ZERO
             )
             .is_none());
     }
@@ -180,7 +196,7 @@ mod tests {
             alt: 4.0,
             ..Default::default()
         });
-        assert!(o.on_message(&mut v, &m, 0.0).is_none());
+        assert!(o.on_message(&mut v, &m, WallTime::ZERO).is_none());
         let p = v.offboard_latest().unwrap().full_position().unwrap();
         assert!(
             (p.y - 11.13).abs() < 0.05 && p.x.abs() < 0.05 && (p.z - 4.0).abs() < 1e-3,

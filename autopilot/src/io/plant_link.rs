@@ -6,6 +6,7 @@
 //! step; an older state (reordered on the wire) never moves vehicle time backwards.
 
 use crate::core::geo::GeoPoint;
+use crate::core::time::{VehicleTime, WallTime};
 use mavlink::dialects::common::*;
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use quad_model::frames::NedFrdState;
@@ -18,6 +19,23 @@ pub struct PlantState {
     pub time_usec: u64,
     /// The model state (ENU / FLU).
     pub x: State12,
+}
+
+impl PlantState {
+    /// Its time on the vehicle's clock.
+    pub fn time(&self) -> VehicleTime {
+        VehicleTime::from_s(self.time_usec as f64 * 1e-6)
+    }
+}
+
+/// Whether a message from the plant goes on to the ground stations as it is: its STATUSTEXT
+/// (rejected or foreign frames, rotors cut) and NAMED_VALUE_FLOAT (`SIM_RTF`, the real-time
+/// factor).
+pub fn relayed(msg: &MavMessage) -> bool {
+    matches!(
+        msg,
+        MavMessage::STATUSTEXT(_) | MavMessage::NAMED_VALUE_FLOAT(_)
+    )
 }
 
 fn quat(q: [f32; 4]) -> Option<UnitQuaternion<f64>> {
@@ -127,8 +145,8 @@ pub enum StateAge {
 #[derive(Clone, Debug, Default)]
 pub struct Lockstep {
     last: Option<(u64, Vec<u8>)>,
-    sent_wall_s: f64,
-    first_hil_wall_s: Option<f64>,
+    sent_wall: WallTime,
+    first_hil_wall: Option<WallTime>,
 }
 
 impl Lockstep {
@@ -143,22 +161,22 @@ impl Lockstep {
         }
     }
 
-    /// The answer `frame` to the state at `time_usec` went out at `wall_s`.
-    pub fn answered(&mut self, time_usec: u64, frame: Vec<u8>, wall_s: f64) {
+    /// The answer `frame` to the state at `time_usec` went out at `wall`.
+    pub fn answered(&mut self, time_usec: u64, frame: Vec<u8>, wall: WallTime) {
         self.last = Some((time_usec, frame));
-        self.sent_wall_s = wall_s;
+        self.sent_wall = wall;
     }
 
-    /// The cached answer, to send again now (`wall_s`).
-    pub fn repeat(&mut self, wall_s: f64) -> Option<&[u8]> {
-        self.sent_wall_s = wall_s;
+    /// The cached answer, to send again now (`wall`).
+    pub fn repeat(&mut self, wall: WallTime) -> Option<&[u8]> {
+        self.sent_wall = wall;
         self.last.as_ref().map(|(_, f)| f.as_slice())
     }
 
     /// The cached answer if nothing went out for [`ANSWER_RESEND_S`] (the wall-clock tick).
-    pub fn resend_due(&mut self, wall_s: f64) -> Option<&[u8]> {
-        if self.last.is_some() && wall_s - self.sent_wall_s >= ANSWER_RESEND_S {
-            self.repeat(wall_s)
+    pub fn resend_due(&mut self, wall: WallTime) -> Option<&[u8]> {
+        if self.last.is_some() && wall.since(self.sent_wall) >= ANSWER_RESEND_S {
+            self.repeat(wall)
         } else {
             None
         }
@@ -169,45 +187,50 @@ impl Lockstep {
         self.last.as_ref().map(|(t, _)| *t)
     }
 
-    /// A HIL_STATE_QUATERNION arrived at `wall_s`; whether it is to be used as the state (no
+    /// A HIL_STATE_QUATERNION arrived at `wall`; whether it is to be used as the state (no
     /// ODOMETRY has ever arrived, for [`HIL_FALLBACK_S`] since the first of them).
-    pub fn use_hil_state(&mut self, odometry_seen: bool, wall_s: f64) -> bool {
+    pub fn use_hil_state(&mut self, odometry_seen: bool, wall: WallTime) -> bool {
         if odometry_seen {
             return false;
         }
-        let first = *self.first_hil_wall_s.get_or_insert(wall_s);
-        wall_s - first >= HIL_FALLBACK_S
+        let first = *self.first_hil_wall.get_or_insert(wall);
+        wall.since(first) >= HIL_FALLBACK_S
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::core::time::WallTime;
+
+    fn wall(s: f64) -> WallTime {
+        WallTime::from_s(s)
+    }
 
     #[test]
     fn a_repeated_state_gets_the_cached_answer_and_an_older_one_is_ignored() {
         let mut l = Lockstep::default();
         assert_eq!(l.age(0, false), StateAge::New);
-        l.answered(10_000, vec![1, 2, 3], 5.0);
+        l.answered(10_000, vec![1, 2, 3], wall(5.0));
         assert_eq!(l.age(10_000, false), StateAge::Repeat);
         assert_eq!(l.age(0, false), StateAge::Old);
         assert_eq!(l.age(20_000, false), StateAge::New);
         // A restarted plant (link declared lost) starts again from 0.
         assert_eq!(l.age(0, true), StateAge::New);
-        assert_eq!(l.repeat(5.01), Some(&[1u8, 2, 3][..]));
-        assert_eq!(l.resend_due(5.05), None);
-        assert_eq!(l.resend_due(5.2), Some(&[1u8, 2, 3][..]));
-        assert_eq!(l.resend_due(5.25), None);
+        assert_eq!(l.repeat(wall(5.01)), Some(&[1u8, 2, 3][..]));
+        assert_eq!(l.resend_due(wall(5.05)), None);
+        assert_eq!(l.resend_due(wall(5.2)), Some(&[1u8, 2, 3][..]));
+        assert_eq!(l.resend_due(wall(5.25)), None);
         assert_eq!(l.last_time_usec(), Some(10_000));
     }
 
     #[test]
     fn hil_state_is_a_fallback_only_for_a_plant_without_odometry() {
         let mut l = Lockstep::default();
-        assert!(!l.use_hil_state(false, 3.0));
-        assert!(!l.use_hil_state(false, 3.5));
-        assert!(l.use_hil_state(false, 4.0));
-        assert!(!l.use_hil_state(true, 5.0));
+        assert!(!l.use_hil_state(false, wall(3.0)));
+        assert!(!l.use_hil_state(false, wall(3.5)));
+        assert!(l.use_hil_state(false, wall(4.0)));
+        assert!(!l.use_hil_state(true, wall(5.0)));
     }
 
     #[test]

@@ -19,6 +19,7 @@
 //!   it. An all-zero key disables signing. Refused while armed (a key change in flight could lock
 //!   the ground station out).
 
+use crate::core::time::WallTime;
 use std::collections::HashMap;
 
 /// Key length, bytes.
@@ -148,7 +149,7 @@ pub struct Signing {
     streams: HashMap<(u8, u8, u8), u64>,
     refused: [u64; 4],
     reported: [u64; 4],
-    next_report_s: [f64; 4],
+    next_report: [WallTime; 4],
 }
 
 impl Signing {
@@ -256,18 +257,18 @@ impl Signing {
         self.set_clock(s.initial_timestamp);
     }
 
-    /// Reports due at wall time `now_s`: per refusal kind, at most one per [`REPORT_EVERY_S`],
+    /// Reports due at wall time `now`: per refusal kind, at most one per [`REPORT_EVERY_S`],
     /// the first at once.
-    pub fn reports(&mut self, now_s: f64) -> Vec<String> {
+    pub fn reports(&mut self, now: WallTime) -> Vec<String> {
         let mut out = vec![];
         for r in Refusal::ALL {
             let i = r.index();
             let new = self.refused[i] - self.reported[i];
-            if new == 0 || now_s < self.next_report_s[i] {
+            if new == 0 || now < self.next_report[i] {
                 continue;
             }
             self.reported[i] = self.refused[i];
-            self.next_report_s[i] = now_s + REPORT_EVERY_S;
+            self.next_report[i] = now.plus_s(REPORT_EVERY_S);
             // One STATUSTEXT (50 bytes) up to 10^5 refusals of a kind.
             out.push(format!(
                 "signing refused {new} {} ({} total)",
@@ -307,7 +308,7 @@ mod tests {
         assert!(!s.on());
         assert_eq!(s.check(255, 190, 76, None), ACCEPT_UNSIGNED);
         assert_eq!(s.check(255, 190, 76, sig(0, 1, false)), ACCEPT_UNSIGNED);
-        assert!(s.reports(0.0).is_empty());
+        assert!(s.reports(WallTime::from_s(0.0)).is_empty());
     }
 
     #[test]
@@ -452,22 +453,22 @@ mod tests {
     fn reports_are_rate_limited_per_kind_and_count_everything() {
         let mut s = on();
         s.check(1, 1, 76, None);
-        let r = s.reports(100.0);
+        let r = s.reports(WallTime::from_s(100.0));
         assert_eq!(r, vec!["signing refused 1 unsigned (1 total)"]);
         s.check(1, 1, 76, None);
         s.check(1, 1, 76, None);
         // Another kind is reported at once; the first waits.
         s.check(1, 1, 76, sig(0, T0, false));
         assert_eq!(
-            s.reports(101.0),
+            s.reports(WallTime::from_s(101.0)),
             vec!["signing refused 1 bad signature (1 total)"]
         );
-        assert!(s.reports(104.9).is_empty());
+        assert!(s.reports(WallTime::from_s(104.9)).is_empty());
         assert_eq!(
-            s.reports(105.0),
+            s.reports(WallTime::from_s(105.0)),
             vec!["signing refused 2 unsigned (3 total)"]
         );
-        assert!(s.reports(200.0).is_empty());
+        assert!(s.reports(WallTime::from_s(200.0)).is_empty());
     }
 
     #[test]
@@ -476,7 +477,7 @@ mod tests {
         for _ in 0..99_999 {
             s.check(1, 1, 76, sig(0, T0, false));
         }
-        let r = s.reports(0.0);
+        let r = s.reports(WallTime::from_s(0.0));
         assert!(r[0].len() <= 50, "{:?}", r[0]);
     }
 

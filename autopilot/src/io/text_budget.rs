@@ -5,6 +5,8 @@
 //! is counted and reported in one text when the budget allows again. Vehicle events (armed, home
 //! set, mission progress) do not go through here. Pure: wall time is passed in.
 
+use crate::core::time::WallTime;
+
 /// Texts that may go out at once.
 pub const BURST: f64 = 20.0;
 /// Texts per wall second after a burst.
@@ -14,7 +16,7 @@ pub const RATE_HZ: f64 = 10.0;
 #[derive(Clone, Debug)]
 pub struct TextBudget {
     tokens: f64,
-    last_s: Option<f64>,
+    last: Option<WallTime>,
     suppressed: u64,
 }
 
@@ -22,7 +24,7 @@ impl Default for TextBudget {
     fn default() -> Self {
         Self {
             tokens: BURST,
-            last_s: None,
+            last: None,
             suppressed: 0,
         }
     }
@@ -41,10 +43,10 @@ pub enum Verdict {
 }
 
 impl TextBudget {
-    /// May a text go out at wall time `now_s`?
-    pub fn admit(&mut self, now_s: f64) -> Verdict {
-        let dt = self.last_s.map_or(0.0, |l| (now_s - l).max(0.0));
-        self.last_s = Some(now_s);
+    /// May a text go out at wall time `now`?
+    pub fn admit(&mut self, now: WallTime) -> Verdict {
+        let dt = self.last.map_or(0.0, |l| now.since(l).max(0.0));
+        self.last = Some(now);
         self.tokens = (self.tokens + dt * RATE_HZ).min(BURST);
         if self.tokens >= 1.0 {
             self.tokens -= 1.0;
@@ -70,21 +72,27 @@ mod tests {
     fn a_burst_then_the_rate_and_a_count_of_what_was_held_back() {
         let mut b = TextBudget::default();
         let sent = (0..100)
-            .filter(|_| matches!(b.admit(0.0), Verdict::Send { .. }))
+            .filter(|_| matches!(b.admit(WallTime::ZERO), Verdict::Send { .. }))
             .count();
         assert_eq!(sent, BURST as usize);
         let held = 100 - BURST as u64;
         assert_eq!(b.suppressed(), held);
         // One second later: RATE_HZ more, the first of them reports what was held back.
-        assert_eq!(b.admit(1.0), Verdict::Send { held_back: held });
+        assert_eq!(
+            b.admit(WallTime::from_s(1.0)),
+            Verdict::Send { held_back: held }
+        );
         let more = (0..100)
-            .filter(|_| matches!(b.admit(1.0), Verdict::Send { .. }))
+            .filter(|_| matches!(b.admit(WallTime::from_s(1.0)), Verdict::Send { .. }))
             .count();
         assert_eq!(more + 1, RATE_HZ as usize);
         // A quiet ground station never notices the budget.
         let mut q = TextBudget::default();
         for k in 0..1000 {
-            assert_eq!(q.admit(k as f64 * 0.5), Verdict::Send { held_back: 0 });
+            assert_eq!(
+                q.admit(WallTime::from_s(k as f64 * 0.5)),
+                Verdict::Send { held_back: 0 }
+            );
         }
     }
 }

@@ -4,6 +4,7 @@
 
 use autopilot::core::commander::State;
 use autopilot::core::geo::GeoPoint;
+use autopilot::core::time::VehicleTime;
 use autopilot::core::vehicle::{Note, Request, Vehicle};
 use autopilot::params::ParamTable;
 use nalgebra::Vector3;
@@ -87,7 +88,7 @@ pub fn run_with(
     while sim.t_s < end {
         before(v, k);
         k += 1;
-        if v.on_state(sim.t_s, sim.x) {
+        if v.on_state(VehicleTime::from_s(sim.t_s), sim.x) {
             v.control_step();
         }
         notes.extend(v.take_notes());

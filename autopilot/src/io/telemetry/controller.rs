@@ -30,7 +30,7 @@ pub fn values(s: &Snapshot) -> [(&'static str, f32); 6] {
     ]
 }
 
-/// All of them.
+/// All of them, in order (the stream table's `Encode::Many`).
 pub fn encode_all(s: &Snapshot) -> Vec<MavMessage> {
     values(s)
         .iter()
@@ -42,11 +42,6 @@ pub fn encode_all(s: &Snapshot) -> Vec<MavMessage> {
             })
         })
         .collect()
-}
-
-/// The first (the shell sends the rest with it; the rate table holds one entry for the group).
-pub fn encode_first(s: &Snapshot) -> Option<MavMessage> {
-    encode_all(s).into_iter().next()
 }
 
 #[cfg(test)]

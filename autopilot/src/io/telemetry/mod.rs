@@ -6,6 +6,7 @@ pub mod altitude;
 pub mod attitude;
 pub mod attitude_quaternion;
 pub mod battery_status;
+pub mod clock;
 pub mod controller;
 pub mod extended_sys_state;
 pub mod global_position_int;
@@ -20,10 +21,13 @@ pub mod sys_status;
 pub mod system_time;
 pub mod vfr_hud;
 
+use crate::core::battery::Battery;
 use crate::core::commander::{LandedState, NavMode};
 use crate::core::geo::LocalOrigin;
+use crate::core::time::{VehicleTime, WallTime};
 use crate::core::vehicle::{ControlStats, Home, MissionState};
-use mavlink::dialects::common::{MavMessage, HIL_STATE_QUATERNION_DATA};
+use mavlink::dialects::common::*;
+use mavlink::MessageData;
 use quad_model::State12;
 
 /// Everything the streams encode, taken from the core once per telemetry tick.
@@ -110,42 +114,18 @@ impl Snapshot {
     }
 }
 
-/// A simple simulated battery: 4S LiPo, current from the rotor commands.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Battery {
-    /// Capacity, mAh.
-    pub capacity_mah: f64,
-    /// Consumed, mAh.
-    pub consumed_mah: f64,
-    /// Current, A.
-    pub current_a: f64,
+/// A message's id, from the dialect (never a raw number).
+pub const fn id_of<M: MessageData>() -> u32 {
+    M::ID
 }
 
-impl Battery {
-    /// Full battery.
-    pub fn new(capacity_mah: f64) -> Self {
-        Self {
-            capacity_mah,
-            consumed_mah: 0.0,
-            current_a: 0.0,
-        }
-    }
-
-    /// Integrate over `dt_s` with the rotor command sum (0..6).
-    pub fn step(&mut self, dt_s: f64, armed: bool, rotor_sum: f64) {
-        self.current_a = if armed { 1.0 + 12.0 * rotor_sum } else { 0.3 };
-        self.consumed_mah += self.current_a * dt_s.max(0.0) / 3.6;
-    }
-
-    /// Remaining, 0..=1.
-    pub fn remaining(&self) -> f64 {
-        (1.0 - self.consumed_mah / self.capacity_mah).clamp(0.0, 1.0)
-    }
-
-    /// Pack voltage, V (16.8 full to 13.2 empty, minus sag).
-    pub fn voltage_v(&self) -> f64 {
-        13.2 + 3.6 * self.remaining() - 0.01 * self.current_a
-    }
+/// How a stream turns a snapshot into messages.
+#[derive(Clone, Copy)]
+pub enum Encode {
+    /// One message, or none when there is nothing to say yet (no estimate, no home).
+    One(fn(&Snapshot) -> Option<MavMessage>),
+    /// Several messages sent together (one rate-table entry for the group).
+    Many(fn(&Snapshot) -> Vec<MavMessage>),
 }
 
 /// A stream: its message id and encoder.
@@ -154,132 +134,147 @@ pub struct Stream {
     pub id: u32,
     /// Name, for logs and docs.
     pub name: &'static str,
-    /// Encoder; None when there is nothing to say yet (no estimate, no home).
-    pub encode: fn(&Snapshot) -> Option<MavMessage>,
+    /// Encoder.
+    pub encode: Encode,
     /// Default rate, Hz (0: off until requested).
     pub default_hz: f64,
     /// REQUEST_DATA_STREAM group (MAV_DATA_STREAM_*).
     pub group: u8,
 }
 
-/// Every stream, with its default rate (HEARTBEAT is separate: 1 Hz wall clock, always).
+impl Stream {
+    /// Hand each of the stream's messages for `s` to `send`, in order.
+    pub fn emit(&self, s: &Snapshot, mut send: impl FnMut(&MavMessage)) {
+        match self.encode {
+            Encode::One(f) => {
+                if let Some(m) = f(s) {
+                    send(&m);
+                }
+            }
+            Encode::Many(f) => f(s).iter().for_each(send),
+        }
+    }
+}
+
+/// Every stream, with its default rate (HEARTBEAT is separate: 1 Hz on the shell's telemetry clock,
+/// the faster of wall and vehicle time, always).
 pub const STREAMS: &[Stream] = &[
     Stream {
-        id: 1,
+        id: id_of::<SYS_STATUS_DATA>(),
         name: "SYS_STATUS",
-        encode: sys_status::encode,
+        encode: Encode::One(sys_status::encode),
         default_hz: 2.0,
         group: 2,
     },
     Stream {
-        id: 245,
+        id: id_of::<EXTENDED_SYS_STATE_DATA>(),
         name: "EXTENDED_SYS_STATE",
-        encode: extended_sys_state::encode,
+        encode: Encode::One(extended_sys_state::encode),
         default_hz: 2.0,
         group: 2,
     },
     Stream {
-        id: 42,
+        id: id_of::<MISSION_CURRENT_DATA>(),
         name: "MISSION_CURRENT",
-        encode: mission_current::encode,
+        encode: Encode::One(mission_current::encode),
         default_hz: 1.0,
         group: 2,
     },
     Stream {
-        id: 33,
+        id: id_of::<GLOBAL_POSITION_INT_DATA>(),
         name: "GLOBAL_POSITION_INT",
-        encode: global_position_int::encode,
+        encode: Encode::One(global_position_int::encode),
         default_hz: 10.0,
         group: 6,
     },
     Stream {
-        id: 32,
+        id: id_of::<LOCAL_POSITION_NED_DATA>(),
         name: "LOCAL_POSITION_NED",
-        encode: local_position_ned::encode,
+        encode: Encode::One(local_position_ned::encode),
         default_hz: 10.0,
         group: 6,
     },
     Stream {
-        id: 85,
+        id: id_of::<POSITION_TARGET_LOCAL_NED_DATA>(),
         name: "POSITION_TARGET_LOCAL_NED",
-        encode: position_target_local_ned::encode,
+        encode: Encode::One(position_target_local_ned::encode),
         default_hz: 2.0,
         group: 6,
     },
     Stream {
-        id: 30,
+        id: id_of::<ATTITUDE_DATA>(),
         name: "ATTITUDE",
-        encode: attitude::encode,
+        encode: Encode::One(attitude::encode),
         default_hz: 10.0,
         group: 10,
     },
     Stream {
-        id: 31,
+        id: id_of::<ATTITUDE_QUATERNION_DATA>(),
         name: "ATTITUDE_QUATERNION",
-        encode: attitude_quaternion::encode,
+        encode: Encode::One(attitude_quaternion::encode),
         default_hz: 10.0,
         group: 10,
     },
     Stream {
-        id: 24,
+        id: id_of::<GPS_RAW_INT_DATA>(),
         name: "GPS_RAW_INT",
-        encode: gps_raw_int::encode,
+        encode: Encode::One(gps_raw_int::encode),
         default_hz: 2.0,
         group: 1,
     },
     Stream {
-        id: 242,
+        id: id_of::<HOME_POSITION_DATA>(),
         name: "HOME_POSITION",
-        encode: home_position::encode,
+        encode: Encode::One(home_position::encode),
         default_hz: 0.5,
         group: 12,
     },
     Stream {
-        id: 147,
+        id: id_of::<BATTERY_STATUS_DATA>(),
         name: "BATTERY_STATUS",
-        encode: battery_status::encode,
+        encode: Encode::One(battery_status::encode),
         default_hz: 0.5,
         group: 12,
     },
     Stream {
-        id: 74,
+        id: id_of::<VFR_HUD_DATA>(),
         name: "VFR_HUD",
-        encode: vfr_hud::encode,
+        encode: Encode::One(vfr_hud::encode),
         default_hz: 4.0,
         group: 11,
     },
     Stream {
-        id: 251,
+        id: id_of::<NAMED_VALUE_FLOAT_DATA>(),
         name: "NAMED_VALUE_FLOAT",
-        encode: controller::encode_first,
+        encode: Encode::Many(controller::encode_all),
         default_hz: 2.0,
         group: 12,
     },
     Stream {
-        id: 141,
+        id: id_of::<ALTITUDE_DATA>(),
         name: "ALTITUDE",
-        encode: altitude::encode,
+        encode: Encode::One(altitude::encode),
         default_hz: 4.0,
         group: 6,
     },
     Stream {
-        id: 2,
+        id: id_of::<SYSTEM_TIME_DATA>(),
         name: "SYSTEM_TIME",
-        encode: system_time::encode,
+        encode: Encode::One(system_time::encode),
         default_hz: 1.0,
         group: 12,
     },
     Stream {
-        id: 375,
+        id: id_of::<ACTUATOR_OUTPUT_STATUS_DATA>(),
         name: "ACTUATOR_OUTPUT_STATUS",
-        encode: actuator_output_status::encode,
+        encode: Encode::One(actuator_output_status::encode),
         default_hz: 4.0,
         group: 3,
     },
     Stream {
-        id: 115,
+        id: id_of::<HIL_STATE_QUATERNION_DATA>(),
         name: "HIL_STATE_QUATERNION",
-        encode: ground_truth::encode,
+        encode: Encode::One(ground_truth::encode),
         default_hz: 0.0,
         group: 255,
     },
@@ -298,8 +293,8 @@ pub fn stream(id: u32) -> Option<(usize, &'static Stream)> {
 #[derive(Clone, Debug, PartialEq)]
 pub struct RateTable {
     interval_s: Vec<Option<f64>>,
-    last_wall_s: Vec<f64>,
-    last_vehicle_s: Vec<f64>,
+    last_wall: Vec<WallTime>,
+    last_vehicle: Vec<VehicleTime>,
 }
 
 /// Smallest wall-clock spacing of one stream's messages, s.
@@ -334,23 +329,18 @@ impl RateTable {
                     }
                 })
                 .collect(),
-            last_wall_s: vec![f64::NEG_INFINITY; STREAMS.len()],
-            last_vehicle_s: vec![f64::NEG_INFINITY; STREAMS.len()],
+            last_wall: vec![WallTime::from_s(f64::NEG_INFINITY); STREAMS.len()],
+            last_vehicle: vec![VehicleTime::from_s(f64::NEG_INFINITY); STREAMS.len()],
         }
     }
 
     fn restart(&mut self, i: usize) {
-        self.last_wall_s[i] = f64::NEG_INFINITY;
-        self.last_vehicle_s[i] = f64::NEG_INFINITY;
+        self.last_wall[i] = WallTime::from_s(f64::NEG_INFINITY);
+        self.last_vehicle[i] = VehicleTime::from_s(f64::NEG_INFINITY);
     }
 
     /// SET_MESSAGE_INTERVAL semantics: `interval_us` -1 off, 0 default, > 0 that interval.
-    pub fn set_interval_us(
-        &mut self,
-        msg_id: u32,
-        interval_us: f64,
-        _now_s: f64,
-    ) -> Result<(), RateError> {
+    pub fn set_interval_us(&mut self, msg_id: u32, interval_us: f64) -> Result<(), RateError> {
         let (i, s) = stream(msg_id).ok_or(RateError::Unsupported)?;
         if !interval_us.is_finite() {
             return Err(RateError::Invalid);
@@ -378,7 +368,7 @@ impl RateTable {
     }
 
     /// REQUEST_DATA_STREAM: a group (0 = all) at a rate, or stopped.
-    pub fn set_group(&mut self, group: u8, rate_hz: u16, start: bool, _now_s: f64) {
+    pub fn set_group(&mut self, group: u8, rate_hz: u16, start: bool) {
         for (i, s) in STREAMS.iter().enumerate() {
             if s.group == 255 || (group != 0 && s.group != group) {
                 continue;
@@ -392,21 +382,26 @@ impl RateTable {
         }
     }
 
-    /// Streams due at wall time `wall_s` and vehicle time `vehicle_s`, marking them sent.
-    pub fn due(&mut self, wall_s: f64, vehicle_s: f64) -> Vec<usize> {
+    /// REQUEST_DATA_STREAM (the legacy stream control pymavlink and MAVProxy send).
+    pub fn request_data_stream(&mut self, m: &REQUEST_DATA_STREAM_DATA) {
+        self.set_group(m.req_stream_id as u8, m.req_message_rate, m.start_stop != 0);
+    }
+
+    /// Streams due at wall time `wall` and vehicle time `vehicle`, marking them sent.
+    pub fn due(&mut self, wall: WallTime, vehicle: VehicleTime) -> Vec<usize> {
         let mut out = vec![];
         for i in 0..STREAMS.len() {
             let Some(iv) = self.interval_s[i] else {
                 continue;
             };
-            let dw = wall_s - self.last_wall_s[i];
-            let dv = vehicle_s - self.last_vehicle_s[i];
+            let dw = wall.since(self.last_wall[i]);
+            let dv = vehicle.since(self.last_vehicle[i]);
             // dv < 0: the plant restarted its clock.
             let elapsed = dw >= iv || dv >= iv - 1e-9 || dv < 0.0;
             if elapsed && dw >= MIN_WALL_GAP_S {
                 out.push(i);
-                self.last_wall_s[i] = wall_s;
-                self.last_vehicle_s[i] = vehicle_s;
+                self.last_wall[i] = wall;
+                self.last_vehicle[i] = vehicle;
             }
         }
         out
@@ -425,7 +420,11 @@ mod tests {
             let mut n = 0;
             let mut t = from;
             while t < to {
-                n += r.due(t, t).iter().filter(|&&i| i == idx).count();
+                n += r
+                    .due(WallTime::from_s(t), VehicleTime::from_s(t))
+                    .iter()
+                    .filter(|&&i| i == idx)
+                    .count();
                 t += 0.001;
             }
             n
@@ -433,21 +432,18 @@ mod tests {
         let near = |n: usize, want: usize| n + 1 >= want && n <= want + 1;
         let n = count(&mut r, 31, 0.0, 10.0);
         assert!(near(n, 100), "{n}"); // 10 Hz default
-        r.set_interval_us(31, 20_000.0, 10.0).unwrap();
+        r.set_interval_us(31, 20_000.0).unwrap();
         let n = count(&mut r, 31, 10.0, 20.0);
         assert!(near(n, 500), "{n}");
-        r.set_interval_us(31, -1.0, 20.0).unwrap();
+        r.set_interval_us(31, -1.0).unwrap();
         assert_eq!(count(&mut r, 31, 20.0, 30.0), 0);
         assert_eq!(r.interval_us(31), Some(-1));
-        r.set_interval_us(31, 0.0, 30.0).unwrap();
+        r.set_interval_us(31, 0.0).unwrap();
         let n = count(&mut r, 31, 30.0, 40.0);
         assert!(near(n, 100), "{n}");
-        assert_eq!(
-            r.set_interval_us(9999, 1.0, 0.0),
-            Err(RateError::Unsupported)
-        );
+        assert_eq!(r.set_interval_us(9999, 1.0), Err(RateError::Unsupported));
         assert_eq!(count(&mut r, 115, 0.0, 10.0), 0);
-        r.set_interval_us(115, 1e6 / 15.0, 40.0).unwrap();
+        r.set_interval_us(115, 1e6 / 15.0).unwrap();
         let n = count(&mut r, 115, 40.0, 42.0);
         assert!(near(n, 30), "{n}");
     }
@@ -455,11 +451,13 @@ mod tests {
     #[test]
     fn data_stream_groups() {
         let mut r = RateTable::new();
-        r.set_group(0, 0, false, 0.0);
-        assert!(r.due(100.0, 100.0).is_empty());
-        r.set_group(6, 5, true, 100.0);
+        r.set_group(0, 0, false);
+        assert!(r
+            .due(WallTime::from_s(100.0), VehicleTime::from_s(100.0))
+            .is_empty());
+        r.set_group(6, 5, true);
         let due: Vec<u32> = r
-            .due(100.0, 100.0)
+            .due(WallTime::from_s(100.0), VehicleTime::from_s(100.0))
             .into_iter()
             .map(|i| STREAMS[i].id)
             .collect();
@@ -474,7 +472,11 @@ mod tests {
         let mut n = 0;
         for k in 0..1000 {
             let v = k as f64 * 0.01;
-            n += r.due(v / 5.0, v).iter().filter(|&&i| i == idx).count();
+            n += r
+                .due(WallTime::from_s(v / 5.0), VehicleTime::from_s(v))
+                .iter()
+                .filter(|&&i| i == idx)
+                .count();
         }
         assert!(
             (95..=101).contains(&n),
@@ -485,7 +487,11 @@ mod tests {
         let mut n = 0;
         for k in 0..100_000 {
             let v = k as f64 * 0.01;
-            n += r.due(v / 1000.0, v).iter().filter(|&&i| i == idx).count();
+            n += r
+                .due(WallTime::from_s(v / 1000.0), VehicleTime::from_s(v))
+                .iter()
+                .filter(|&&i| i == idx)
+                .count();
         }
         assert!(n <= 101, "{n}");
     }
