@@ -7,7 +7,8 @@
 use crate::core::commander::{Denied, NavMode};
 use crate::core::notice::{Notice, Severity};
 use crate::core::vehicle::{Request, Vehicle};
-use crate::io::telemetry::RateTable;
+use crate::io::autopilot_version;
+use crate::io::telemetry::{self, RateTable, Snapshot};
 use mavlink::dialects::common::*;
 
 /// A command as received, normalised over COMMAND_LONG / COMMAND_INT.
@@ -66,6 +67,35 @@ pub enum Follow {
     MessageInterval(u32),
     /// MISSION_CURRENT now.
     MissionCurrent,
+}
+
+impl Follow {
+    /// The follow-up's messages: from the snapshot `s`, the link's `rates`, for vehicle `sysid`.
+    pub fn messages(self, s: &Snapshot, rates: &RateTable, sysid: u8) -> Vec<MavMessage> {
+        let mut out = vec![];
+        let mut send = |m: &MavMessage| out.push(m.clone());
+        match self {
+            Follow::AutopilotVersion => send(&autopilot_version::encode(sysid)),
+            Follow::Stream(id) => {
+                if let Some((_, stream)) = telemetry::stream(id) {
+                    stream.emit(s, send);
+                }
+            }
+            Follow::MessageInterval(id) => {
+                let iv = rates.interval_us(id).unwrap_or(0);
+                send(&MavMessage::MESSAGE_INTERVAL(MESSAGE_INTERVAL_DATA {
+                    interval_us: iv,
+                    message_id: id as u16,
+                }))
+            }
+            Follow::MissionCurrent => {
+                if let Some(m) = telemetry::mission_current::encode(s) {
+                    send(&m);
+                }
+            }
+        }
+        out
+    }
 }
 
 /// The answer.
@@ -367,6 +397,39 @@ mod tests {
     use super::*;
     use crate::core::commander::State;
     use crate::io::testing::vehicle;
+    use mavlink::MessageData;
+
+    #[test]
+    fn follow_ups_become_their_messages() {
+        use mavlink::Message;
+        let s = Snapshot::example(None);
+        let rates = RateTable::new();
+        let ids = |f: Follow| {
+            let m = f.messages(&s, &rates, 1);
+            m.iter().map(|m| m.message_id()).collect::<Vec<_>>()
+        };
+        // The controller stream is several NAMED_VALUE_FLOATs; one stream is one message; a
+        // stream with nothing to say yet (no estimate) sends nothing.
+        let nvf = NAMED_VALUE_FLOAT_DATA::ID;
+        assert_eq!(ids(Follow::Stream(nvf)), vec![nvf; 6]);
+        assert_eq!(
+            ids(Follow::Stream(SYS_STATUS_DATA::ID)),
+            [SYS_STATUS_DATA::ID]
+        );
+        assert!(ids(Follow::Stream(ATTITUDE_DATA::ID)).is_empty());
+        let av = AUTOPILOT_VERSION_DATA::ID;
+        assert_eq!(ids(Follow::AutopilotVersion), [av]);
+        let [MavMessage::MESSAGE_INTERVAL(i)] =
+            &Follow::MessageInterval(ATTITUDE_DATA::ID).messages(&s, &rates, 1)[..]
+        else {
+            panic!("not one MESSAGE_INTERVAL");
+        };
+        assert_eq!(
+            (i.message_id, i.interval_us),
+            (ATTITUDE_DATA::ID as u16, 100_000)
+        );
+        assert_eq!(ids(Follow::MissionCurrent), [MISSION_CURRENT_DATA::ID]);
+    }
 
     fn long(command: MavCmd, p: [f32; 7]) -> Cmd {
         Cmd {

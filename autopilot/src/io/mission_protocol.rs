@@ -566,6 +566,20 @@ impl MissionProtocol {
         }
         let n = *count;
         let items = std::mem::take(items);
+        self.finish_upload(peer, kind, n, items, v, out);
+    }
+
+    /// The last item is in: validate the whole list and store it, or refuse it (nothing stored
+    /// changes); ACK either way and remember the result for a resent last item.
+    fn finish_upload(
+        &mut self,
+        peer: Peer,
+        kind: Kind,
+        n: u16,
+        items: Vec<RawItem>,
+        v: &mut Vehicle,
+        out: &mut Vec<Out>,
+    ) {
         let r = match kind.store(v, items) {
             Ok(()) => {
                 out.push(Out::Text(Notice::new(
@@ -582,7 +596,7 @@ impl MissionProtocol {
                 result_of(&e)
             }
         };
-        out.push(ack(peer, r, mt));
+        out.push(ack(peer, r, kind.wire()));
         self.last_upload = Some((peer, kind, n, r));
         self.xfer = Xfer::Idle;
     }

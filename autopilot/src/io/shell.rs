@@ -5,7 +5,7 @@
 //! timeouts and link watchdogs run on the wall clock ([`WallTime`]), as the clients' timeouts do;
 //! heartbeats and stream rates run on the faster of the two ([`TelemetryClock`]).
 
-use super::command::{self, Cmd, Follow};
+use super::command::{self, Cmd};
 use super::gcs_link::{self, GcsLink, Takeover};
 use super::mission_protocol::{self, MissionProtocol, Peer};
 use super::offboard::{self, Offboard};
@@ -15,7 +15,7 @@ use super::telemetry::clock::TelemetryClock;
 use super::telemetry::{self, heartbeat, Snapshot, STREAMS};
 use super::text_budget::{TextBudget, Verdict as TextVerdict};
 use super::wire::{self, Encoder, Identity, Inbound, Signer, Unparsed};
-use super::{autopilot_version, ftp, param_protocol, ping, set_mode, setup_signing};
+use super::{ftp, param_protocol, ping, set_mode, setup_signing};
 use super::{signing_key_file, statustext};
 use crate::core::battery::Battery;
 use crate::core::geo::GeoPoint;
@@ -266,33 +266,14 @@ impl Shell {
     }
 
     fn snapshot(&self) -> Snapshot {
-        let v = &self.v;
-        Snapshot {
-            time_usec: (v.now_s() * 1e6) as u64,
-            armed: v.armed(),
-            mode: v.mode(),
-            critical: self.last_plant.is_some() && !v.prearm().plant_link_alive,
-            x: v.estimate().copied(),
-            origin: *v.origin(),
-            home: v.home().copied(),
-            landed: v.landed_state(),
-            mission_seq: v.mission_current(),
-            mission_total: v.mission().len() as u16,
-            mission_state: v.mission_state(),
-            mission_id: v.mission().id(),
-            armable: v.prearm().armable(),
-            battery: self.battery,
-            control: v.control_stats(),
-            rotor_sum: v.actuators().sum(),
-            reference: v.reference_state(),
-            rotors: v.actuators().into(),
-            // The shell owns the clocks; the core never reads them.
-            unix_time_usec: std::time::SystemTime::now()
-                .duration_since(std::time::UNIX_EPOCH)
-                .ok()
-                .map(|d| d.as_micros() as u64),
-            ground_truth: self.ground_truth.clone(),
-        }
+        let critical = self.last_plant.is_some() && !self.v.prearm().plant_link_alive;
+        // The shell owns the clocks; the core never reads them.
+        let unix_us = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .ok()
+            .map(|d| d.as_micros() as u64);
+        let truth = self.ground_truth.clone();
+        Snapshot::of(&self.v, self.battery, critical, truth, unix_us)
     }
 
     fn broadcast(&mut self, msg: &MavMessage) {
@@ -746,24 +727,8 @@ impl Shell {
         }
         let snap = self.snapshot();
         for f in r.follow {
-            match f {
-                Follow::AutopilotVersion => {
-                    self.links[link].send(&autopilot_version::encode(self.id.sysid))
-                }
-                Follow::Stream(id) => {
-                    if let Some((_, s)) = telemetry::stream(id) {
-                        let l = &mut self.links[link];
-                        s.emit(&snap, |m| l.send(m));
-                    }
-                }
-                Follow::MessageInterval(id) => {
-                    let iv = self.links[link].rates.interval_us(id).unwrap_or(0);
-                    self.links[link].send(&MavMessage::MESSAGE_INTERVAL(MESSAGE_INTERVAL_DATA {
-                        interval_us: iv,
-                        message_id: id as u16,
-                    }));
-                }
-                Follow::MissionCurrent => self.send_mission_current(link),
+            for m in f.messages(&snap, &self.links[link].rates, self.id.sysid) {
+                self.links[link].send(&m);
             }
         }
         self.flush_notes();

@@ -20,6 +20,8 @@
 //!   the ground station out).
 
 use crate::core::time::WallTime;
+use mavlink::dialects::common::{HEARTBEAT_DATA, RADIO_STATUS_DATA};
+use mavlink::MessageData;
 use std::collections::HashMap;
 
 /// Key length, bytes.
@@ -28,8 +30,11 @@ pub const KEY_LEN: usize = 32;
 pub const SIGNING_EPOCH_UNIX_S: u64 = 1_420_070_400;
 /// Ticks (10 µs) in one minute: a new stream may be at most this much older than our clock.
 pub const NEW_STREAM_WINDOW_TICKS: u64 = 60 * 100_000;
-/// Messages accepted unsigned while signing is on (PX4: HEARTBEAT 0, RADIO_STATUS 109).
-pub const UNSIGNED_ALLOWED: [u32; 2] = [0, 109];
+/// Messages accepted unsigned while signing is on (PX4: HEARTBEAT, RADIO_STATUS).
+pub const UNSIGNED_ALLOWED: [u32; 2] = [
+    <HEARTBEAT_DATA as MessageData>::ID,
+    <RADIO_STATUS_DATA as MessageData>::ID,
+];
 /// At most one report per refusal kind in this many wall seconds.
 pub const REPORT_EVERY_S: f64 = 5.0;
 /// Streams remembered; beyond this the one with the oldest timestamp is forgotten.

@@ -232,23 +232,37 @@ fn unparsed(msg_id: u32, payload: &[u8]) -> Unparsed {
         target_system: b(targets),
         target_component: b(targets + 1),
     };
+    use mavlink::dialects::common::*;
+    use mavlink::MessageData;
+    const COMMAND_INT: u32 = COMMAND_INT_DATA::ID;
+    const COMMAND_LONG: u32 = COMMAND_LONG_DATA::ID;
+    const PARAM_SET: u32 = PARAM_SET_DATA::ID;
+    const MISSION_ITEM: u32 = MISSION_ITEM_DATA::ID;
+    const MISSION_ITEM_INT: u32 = MISSION_ITEM_INT_DATA::ID;
+    const MISSION_REQUEST_PARTIAL_LIST: u32 = MISSION_REQUEST_PARTIAL_LIST_DATA::ID;
+    const MISSION_WRITE_PARTIAL_LIST: u32 = MISSION_WRITE_PARTIAL_LIST_DATA::ID;
+    const MISSION_REQUEST: u32 = MISSION_REQUEST_DATA::ID;
+    const MISSION_COUNT: u32 = MISSION_COUNT_DATA::ID;
+    const MISSION_REQUEST_INT: u32 = MISSION_REQUEST_INT_DATA::ID;
+    const MISSION_REQUEST_LIST: u32 = MISSION_REQUEST_LIST_DATA::ID;
+    const MISSION_CLEAR_ALL: u32 = MISSION_CLEAR_ALL_DATA::ID;
     match msg_id {
-        // COMMAND_INT, COMMAND_LONG: command at 28, targets at 30 and 31.
-        75 | 76 => Unparsed::Command {
+        // Command at 28, targets at 30 and 31.
+        COMMAND_INT | COMMAND_LONG => Unparsed::Command {
             command: u16_at(28),
             target_system: b(30),
             target_component: b(31),
         },
-        // PARAM_SET: value f32, targets at 4 and 5, param_id at 6..22, param_type at 22.
-        23 => Unparsed::ParamSet {
+        // Value f32, targets at 4 and 5, param_id at 6..22, param_type at 22.
+        PARAM_SET => Unparsed::ParamSet {
             param_id: std::array::from_fn(|i| b(6 + i)),
             param_type: b(22),
             target_system: b(4),
             target_component: b(5),
         },
-        // MISSION_ITEM, MISSION_ITEM_INT: 7 x 4 bytes, seq 28, command 30, targets 32/33,
-        // frame 34, current 35, autocontinue 36, mission_type 37.
-        39 | 73 => Unparsed::MissionItem {
+        // 7 x 4 bytes, seq 28, command 30, targets 32/33, frame 34, current 35, autocontinue
+        // 36, mission_type 37.
+        MISSION_ITEM | MISSION_ITEM_INT => Unparsed::MissionItem {
             seq: u16_at(28),
             command: u16_at(30),
             frame: b(34),
@@ -256,12 +270,12 @@ fn unparsed(msg_id: u32, payload: &[u8]) -> Unparsed {
             target_system: b(32),
             target_component: b(33),
         },
-        // MISSION_REQUEST_PARTIAL_LIST, MISSION_WRITE_PARTIAL_LIST: two i16, targets, type.
-        37 | 38 => mission(4, 6),
-        // MISSION_REQUEST, MISSION_COUNT, MISSION_REQUEST_INT: a u16, targets, type.
-        40 | 44 | 51 => mission(2, 4),
-        // MISSION_REQUEST_LIST, MISSION_CLEAR_ALL: targets, type.
-        43 | 45 => mission(0, 2),
+        // Two i16, targets, type.
+        MISSION_REQUEST_PARTIAL_LIST | MISSION_WRITE_PARTIAL_LIST => mission(4, 6),
+        // A u16, targets, type.
+        MISSION_REQUEST | MISSION_COUNT | MISSION_REQUEST_INT => mission(2, 4),
+        // Targets, type.
+        MISSION_REQUEST_LIST | MISSION_CLEAR_ALL => mission(0, 2),
         _ => Unparsed::Other { msg_id },
     }
 }

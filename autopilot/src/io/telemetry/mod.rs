@@ -25,7 +25,7 @@ use crate::core::battery::Battery;
 use crate::core::commander::{LandedState, NavMode};
 use crate::core::geo::LocalOrigin;
 use crate::core::time::{VehicleTime, WallTime};
-use crate::core::vehicle::{ControlStats, Home, MissionState};
+use crate::core::vehicle::{ControlStats, Home, MissionState, Vehicle};
 use mavlink::dialects::common::*;
 use mavlink::MessageData;
 use quad_model::State12;
@@ -76,6 +76,40 @@ pub struct Snapshot {
 }
 
 impl Snapshot {
+    /// The vehicle as the streams see it, with what only the shell knows: the simulated
+    /// `battery`, whether the plant link was lost (`critical`), the plant's `ground_truth` and
+    /// the host's clock (`unix_time_usec`).
+    pub fn of(
+        v: &Vehicle,
+        battery: Battery,
+        critical: bool,
+        ground_truth: Option<HIL_STATE_QUATERNION_DATA>,
+        unix_time_usec: Option<u64>,
+    ) -> Self {
+        Snapshot {
+            time_usec: (v.now_s() * 1e6) as u64,
+            armed: v.armed(),
+            mode: v.mode(),
+            critical,
+            x: v.estimate().copied(),
+            origin: *v.origin(),
+            home: v.home().copied(),
+            landed: v.landed_state(),
+            mission_seq: v.mission_current(),
+            mission_total: v.mission().len() as u16,
+            mission_state: v.mission_state(),
+            mission_id: v.mission().id(),
+            armable: v.prearm().armable(),
+            battery,
+            control: v.control_stats(),
+            rotor_sum: v.actuators().sum(),
+            reference: v.reference_state(),
+            rotors: v.actuators().into(),
+            unix_time_usec,
+            ground_truth,
+        }
+    }
+
     /// A disarmed vehicle on the ground at 47.4 N 8.5 E, for the encoders' tests.
     #[cfg(test)]
     pub fn example(x: Option<State12>) -> Self {
