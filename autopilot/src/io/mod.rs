@@ -16,7 +16,8 @@
 //! - [`telemetry`]: one file per stream, the per-link rate table and the telemetry clock.
 //! - [`statustext`]: a core notice as STATUSTEXT frames.
 //! - [`text_budget`]: the rate limit on STATUSTEXTs that answer ground-station traffic.
-//! - [`shell`]: the one task that owns the sockets, the clocks and the vehicle, and dispatches.
+//! - [`shell`]: the one task that owns the sockets, the clocks and the vehicle, and dispatches;
+//!   [`startup`]: its configuration, parameter loading and binding.
 
 pub mod autopilot_version;
 pub mod command;
@@ -33,6 +34,7 @@ pub mod setup_signing;
 pub mod shell;
 pub mod signing;
 pub mod signing_key_file;
+pub mod startup;
 pub mod statustext;
 pub mod telemetry;
 pub mod text_budget;

@@ -11,6 +11,8 @@ use super::mission_protocol::{self, MissionProtocol, Peer};
 use super::offboard::{self, Offboard};
 use super::plant_link;
 use super::signing::{self, Signing, Verdict};
+use super::startup::{announce, bind, bind_links, load_params};
+pub use super::startup::{Config, RunError};
 use super::telemetry::clock::TelemetryClock;
 use super::telemetry::{self, heartbeat, Snapshot, STREAMS};
 use super::text_budget::{TextBudget, Verdict as TextVerdict};
@@ -18,12 +20,10 @@ use super::wire::{self, Encoder, Identity, Inbound, Signer, Unparsed};
 use super::{ftp, param_protocol, ping, set_mode, setup_signing};
 use super::{signing_key_file, statustext};
 use crate::core::battery::Battery;
-use crate::core::geo::GeoPoint;
 use crate::core::notice::{Notice, Severity};
 use crate::core::origin::OriginAnchor;
 use crate::core::time::{VehicleTime, WallTime};
 use crate::core::vehicle::{Note, Vehicle};
-use crate::params::ParamTable;
 use mavlink::dialects::common::*;
 use mavlink::Message;
 use std::future::Future;
@@ -31,48 +31,6 @@ use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 use tokio::net::UdpSocket;
-
-/// Everything `run` needs, resolved from the command line.
-#[derive(Clone, Debug)]
-pub struct Config {
-    /// Our system id.
-    pub sysid: u8,
-    /// Plant address.
-    pub plant: SocketAddr,
-    /// Local address for the plant socket.
-    pub plant_bind: SocketAddr,
-    /// MAVSDK link (local, remote).
-    pub mavsdk: (SocketAddr, SocketAddr),
-    /// GCS link (local, remote).
-    pub gcs: (SocketAddr, SocketAddr),
-    /// Parameter file.
-    pub params_file: Option<PathBuf>,
-    /// Overrides applied after loading (not persisted unless changed later).
-    pub overrides: Vec<(String, f64)>,
-    /// Local origin until the plant tells us its own.
-    pub origin: GeoPoint,
-}
-
-/// Errors that stop the autopilot.
-#[derive(Debug, thiserror::Error)]
-pub enum RunError {
-    /// Binding a socket failed.
-    #[error("binding {what} on {addr}: {source}")]
-    Bind {
-        /// Which link.
-        what: &'static str,
-        /// Address.
-        addr: SocketAddr,
-        /// Cause.
-        source: std::io::Error,
-    },
-    /// A parameter override was refused.
-    #[error("--param {0}")]
-    Param(String),
-    /// The signing key file exists but cannot be used (refusing to run open).
-    #[error(transparent)]
-    KeyFile(#[from] signing_key_file::KeyFileError),
-}
 
 struct Shell {
     id: Identity,
@@ -102,64 +60,6 @@ struct Shell {
     telemetry_clock: TelemetryClock,
     last_hb_state: Option<(bool, u32)>,
     text_budget: TextBudget,
-}
-
-/// The parameter table: the file (defaults where it cannot be read), then the overrides.
-fn load_params(cfg: &Config) -> Result<ParamTable, RunError> {
-    let mut params = ParamTable::new();
-    if let Some(f) = &cfg.params_file {
-        match params.load(f) {
-            Ok(warnings) => warnings.iter().for_each(|w| tracing::warn!("{w}")),
-            Err(e) => tracing::warn!("{e}; using defaults"),
-        }
-    }
-    for (n, val) in &cfg.overrides {
-        params
-            .set(n, *val, false)
-            .map_err(|e| RunError::Param(e.to_string()))?;
-    }
-    Ok(params)
-}
-
-async fn bind(what: &'static str, addr: SocketAddr) -> Result<UdpSocket, RunError> {
-    UdpSocket::bind(addr)
-        .await
-        .map_err(|source| RunError::Bind { what, addr, source })
-}
-
-/// The two ground-station links: "mavsdk" (index 0) and "gcs" (index 1).
-async fn bind_links(cfg: &Config, id: Identity) -> Result<Vec<GcsLink>, RunError> {
-    let mut links = vec![];
-    for (name, (l, r)) in [("mavsdk", cfg.mavsdk), ("gcs", cfg.gcs)] {
-        let link = GcsLink::bind(name, l, r, id)
-            .await
-            .map_err(|source| RunError::Bind {
-                what: name,
-                addr: l,
-                source,
-            })?;
-        links.push(link);
-    }
-    Ok(links)
-}
-
-/// The lines the launcher and the tests wait for: we are bound and ready to fly.
-fn announce(plant: &UdpSocket, links: &[GcsLink], signing_on: bool) {
-    let local = |s: &UdpSocket| s.local_addr().map(|a| a.to_string()).unwrap_or_default();
-    // Before the "listening" line, so whoever waits for that one has seen this one.
-    if signing_on {
-        println!("autopilot signing on: unsigned ground-station messages are refused");
-    }
-    println!(
-        "autopilot listening plant={} mavsdk={}->{} gcs={}->{}",
-        local(plant),
-        local(&links[0].sock),
-        links[0].remote,
-        local(&links[1].sock),
-        links[1].remote
-    );
-    use std::io::Write;
-    let _ = std::io::stdout().flush();
 }
 
 /// Run until `shutdown` resolves.
