@@ -1,5 +1,6 @@
 //! Commander, mission and reference path: pure, time passed in.
 
+pub mod battery;
 pub mod commander;
 pub mod controller;
 pub mod geo;
@@ -11,6 +12,7 @@ pub mod modes;
 pub mod nav;
 pub mod notice;
 pub mod offboard;
+pub mod origin;
 pub mod planner;
 pub mod time;
 pub mod vehicle;

@@ -196,9 +196,10 @@ impl Vehicle {
         })
     }
 
-    /// A new state from the plant at vehicle time `now_s`. Returns true when a control step is
+    /// A new state from the plant at vehicle time `now`. Returns true when a control step is
     /// due (the shell then calls [`Vehicle::control_step`], timing it).
-    pub fn on_state(&mut self, now_s: f64, x: State12) -> bool {
+    pub fn on_state(&mut self, now: VehicleTime, x: State12) -> bool {
+        let now_s = now.as_s();
         if !x.iter().all(|v| v.is_finite()) {
             self.x = None;
             return false;

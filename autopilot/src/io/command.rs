@@ -7,7 +7,8 @@
 use crate::core::commander::{Denied, NavMode};
 use crate::core::notice::{Notice, Severity};
 use crate::core::vehicle::{Request, Vehicle};
-use crate::io::telemetry::RateTable;
+use crate::io::autopilot_version;
+use crate::io::telemetry::{self, RateTable, Snapshot};
 use mavlink::dialects::common::*;
 
 /// A command as received, normalised over COMMAND_LONG / COMMAND_INT.
@@ -68,6 +69,35 @@ pub enum Follow {
     MissionCurrent,
 }
 
+impl Follow {
+    /// The follow-up's messages: from the snapshot `s`, the link's `rates`, for vehicle `sysid`.
+    pub fn messages(self, s: &Snapshot, rates: &RateTable, sysid: u8) -> Vec<MavMessage> {
+        let mut out = vec![];
+        let mut send = |m: &MavMessage| out.push(m.clone());
+        match self {
+            Follow::AutopilotVersion => send(&autopilot_version::encode(sysid)),
+            Follow::Stream(id) => {
+                if let Some((_, stream)) = telemetry::stream(id) {
+                    stream.emit(s, send);
+                }
+            }
+            Follow::MessageInterval(id) => {
+                let iv = rates.interval_us(id).unwrap_or(0);
+                send(&MavMessage::MESSAGE_INTERVAL(MESSAGE_INTERVAL_DATA {
+                    interval_us: iv,
+                    message_id: id as u16,
+                }))
+            }
+            Follow::MissionCurrent => {
+                if let Some(m) = telemetry::mission_current::encode(s) {
+                    send(&m);
+                }
+            }
+        }
+        out
+    }
+}
+
 /// The answer.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Reply {
@@ -77,6 +107,15 @@ pub struct Reply {
     pub follow: Vec<Follow>,
     /// STATUSTEXT (severity, text).
     pub text: Option<Notice>,
+}
+
+/// The text for a COMMAND_LONG / COMMAND_INT whose command id (or a parameter's enum value) our
+/// dialect does not know: the ACK says UNSUPPORTED.
+pub fn unsupported(command: u16) -> Notice {
+    Notice::new(
+        Severity::Warning,
+        format!("command {command} not supported (or a parameter has no valid value)"),
+    )
 }
 
 fn ok() -> Reply {
@@ -110,8 +149,8 @@ fn finite(v: f32) -> Option<f64> {
     v.is_finite().then_some(v as f64)
 }
 
-/// Handle a command. `now_s` is wall clock (for the rate table).
-pub fn handle(v: &mut Vehicle, rates: &mut RateTable, now_s: f64, c: &Cmd) -> Reply {
+/// Handle a command; `rates` is the rate table of the link it came on.
+pub fn handle(v: &mut Vehicle, rates: &mut RateTable, c: &Cmd) -> Reply {
     use MavCmd::*;
     match c.command {
         MAV_CMD_COMPONENT_ARM_DISARM => arm_disarm(v, c),
@@ -128,7 +167,7 @@ pub fn handle(v: &mut Vehicle, rates: &mut RateTable, now_s: f64, c: &Cmd) -> Re
             follow: vec![Follow::AutopilotVersion],
             ..ok()
         },
-        MAV_CMD_SET_MESSAGE_INTERVAL => set_message_interval(rates, now_s, c),
+        MAV_CMD_SET_MESSAGE_INTERVAL => set_message_interval(rates, c),
         MAV_CMD_GET_MESSAGE_INTERVAL => match finite(c.p[0]) {
             Some(id) if (0.0..65536.0).contains(&id) => Reply {
                 follow: vec![Follow::MessageInterval(id as u32)],
@@ -294,17 +333,21 @@ fn request_message(v: &Vehicle, c: &Cmd) -> Reply {
             "REQUEST_MESSAGE: bad message id",
         );
     };
+    use mavlink::MessageData;
+    const AUTOPILOT_VERSION: u32 = AUTOPILOT_VERSION_DATA::ID;
+    const HOME_POSITION: u32 = HOME_POSITION_DATA::ID;
+    const MISSION_CURRENT: u32 = MISSION_CURRENT_DATA::ID;
     match id {
-        148 => Reply {
+        AUTOPILOT_VERSION => Reply {
             follow: vec![Follow::AutopilotVersion],
             ..ok()
         },
-        242 if v.home().is_none() => Reply {
+        HOME_POSITION if v.home().is_none() => Reply {
             result: MavResult::MAV_RESULT_TEMPORARILY_REJECTED,
             follow: vec![],
             text: None,
         },
-        42 => Reply {
+        MISSION_CURRENT => Reply {
             follow: vec![Follow::MissionCurrent],
             ..ok()
         },
@@ -323,7 +366,7 @@ fn request_message(v: &Vehicle, c: &Cmd) -> Reply {
     }
 }
 
-fn set_message_interval(rates: &mut RateTable, now_s: f64, c: &Cmd) -> Reply {
+fn set_message_interval(rates: &mut RateTable, c: &Cmd) -> Reply {
     let (Some(id), Some(us)) = (finite(c.p[0]), finite(c.p[1])) else {
         return refuse(
             MavResult::MAV_RESULT_DENIED,
@@ -336,7 +379,7 @@ fn set_message_interval(rates: &mut RateTable, now_s: f64, c: &Cmd) -> Reply {
             "SET_MESSAGE_INTERVAL: bad message id",
         );
     }
-    match rates.set_interval_us(id as u32, us, now_s) {
+    match rates.set_interval_us(id as u32, us) {
         Ok(()) => ok(),
         Err(_) => Reply {
             result: MavResult::MAV_RESULT_UNSUPPORTED,
@@ -354,6 +397,39 @@ mod tests {
     use super::*;
     use crate::core::commander::State;
     use crate::io::testing::vehicle;
+    use mavlink::MessageData;
+
+    #[test]
+    fn follow_ups_become_their_messages() {
+        use mavlink::Message;
+        let s = Snapshot::example(None);
+        let rates = RateTable::new();
+        let ids = |f: Follow| {
+            let m = f.messages(&s, &rates, 1);
+            m.iter().map(|m| m.message_id()).collect::<Vec<_>>()
+        };
+        // The controller stream is several NAMED_VALUE_FLOATs; one stream is one message; a
+        // stream with nothing to say yet (no estimate) sends nothing.
+        let nvf = NAMED_VALUE_FLOAT_DATA::ID;
+        assert_eq!(ids(Follow::Stream(nvf)), vec![nvf; 6]);
+        assert_eq!(
+            ids(Follow::Stream(SYS_STATUS_DATA::ID)),
+            [SYS_STATUS_DATA::ID]
+        );
+        assert!(ids(Follow::Stream(ATTITUDE_DATA::ID)).is_empty());
+        let av = AUTOPILOT_VERSION_DATA::ID;
+        assert_eq!(ids(Follow::AutopilotVersion), [av]);
+        let [MavMessage::MESSAGE_INTERVAL(i)] =
+            &Follow::MessageInterval(ATTITUDE_DATA::ID).messages(&s, &rates, 1)[..]
+        else {
+            panic!("not one MESSAGE_INTERVAL");
+        };
+        assert_eq!(
+            (i.message_id, i.interval_us),
+            (ATTITUDE_DATA::ID as u16, 100_000)
+        );
+        assert_eq!(ids(Follow::MissionCurrent), [MISSION_CURRENT_DATA::ID]);
+    }
 
     fn long(command: MavCmd, p: [f32; 7]) -> Cmd {
         Cmd {
@@ -558,7 +634,7 @@ mod tests {
         let mut v = vehicle();
         let mut rates = RateTable::new();
         for (what, c, want) in rows {
-            let r = handle(&mut v, &mut rates, 0.0, &c);
+            let r = handle(&mut v, &mut rates, &c);
             assert_eq!(r.result, want, "{what}: {:?}", r.text);
             if want != MAV_RESULT_ACCEPTED && want != MAV_RESULT_UNSUPPORTED {
                 assert!(r.text.is_some(), "{what}: a refusal says why");
@@ -576,7 +652,6 @@ mod tests {
         handle(
             &mut v,
             &mut rates,
-            0.0,
             &long(
                 MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
                 [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
@@ -586,7 +661,6 @@ mod tests {
         let r = handle(
             &mut v,
             &mut rates,
-            0.0,
             &long(
                 MavCmd::MAV_CMD_NAV_TAKEOFF,
                 [f32::NAN, 0.0, 0.0, f32::NAN, f32::NAN, f32::NAN, 6.0],
@@ -597,7 +671,6 @@ mod tests {
         let r = handle(
             &mut v,
             &mut rates,
-            0.0,
             &long(
                 MavCmd::MAV_CMD_NAV_TAKEOFF,
                 [f32::NAN, 0.0, 0.0, f32::NAN, f32::NAN, f32::NAN, 9000.0],

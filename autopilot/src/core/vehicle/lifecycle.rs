@@ -239,7 +239,7 @@ mod panic_tests {
         let model = quad_model::Params::nominal();
         let (mut x, mut t) = (State12::zeros(), 0.0);
         let tick = |v: &mut Vehicle, x: &mut State12, t: &mut f64| {
-            if v.on_state(*t, *x) {
+            if v.on_state(crate::core::time::VehicleTime::from_s(*t), *x) {
                 v.control_step();
             }
             let u = v.actuators();

@@ -148,7 +148,7 @@ mod tests {
         let mut p = ParamTable::new();
         p.set("MPC_SOLVE_FRAC", 0.0, false).unwrap();
         let mut v = Vehicle::new(p, ORIGIN);
-        v.on_state(0.0, State12::zeros());
+        v.on_state(crate::core::time::VehicleTime::ZERO, State12::zeros());
         v
     }
 
