@@ -327,14 +327,6 @@ pub struct SimpleLimits {
     pub max_ver_m: Option<f64>,
 }
 
-impl SimpleLimits {
-    /// From the parameter values (0 or less: off). The `GF_MAX_*_DIST` conversion of
-    /// `params::config` (this shim goes when `Vehicle` reads `params::Config`).
-    pub fn from_params(hor_m: f64, ver_m: f64) -> Self {
-        crate::params::config::fence_limits(hor_m, ver_m)
-    }
-}
-
 /// Why the vehicle is outside the fence.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Breach {
@@ -429,14 +421,6 @@ pub enum Action {
     Terminate,
     /// 5: land in place.
     Land,
-}
-
-impl Action {
-    /// The `GF_ACTION` conversion of `params::config` (this shim goes when `Vehicle` reads
-    /// `params::Config`).
-    pub fn from_param(v: f64) -> Self {
-        crate::params::config::fence_action(v as i64)
-    }
 }
 
 /// Edge-triggered breach monitor: a breach fires once when it starts; back inside re-arms it.

@@ -187,8 +187,10 @@ impl ParamTable {
         self.store(index, value);
     }
 
-    /// Value by name; panics only on a name that is not declared (a programming error). The
-    /// protocol's and the tests' view: production code reads [`ParamTable::config`].
+    /// Value by name, for unit tests only; panics on a name that is not declared. Production
+    /// code reads [`ParamTable::config`] (names resolved at compile time), so this is compiled
+    /// out of the library: no parameter can be read by a misspelt string at run time.
+    #[cfg(test)]
     pub fn get(&self, name: &str) -> f64 {
         match Self::index_of(name) {
             Some(i) => self.values[i],

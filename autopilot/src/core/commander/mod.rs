@@ -128,14 +128,6 @@ pub enum OffboardLossAction {
     Land,
 }
 
-impl OffboardLossAction {
-    /// The `COM_OBL_RC_ACT` conversion of `params::config` (this shim goes when `Vehicle` reads
-    /// `params::Config`).
-    pub fn from_param(v: f64) -> Self {
-        crate::params::config::offboard_loss_action(v as i64)
-    }
-}
-
 /// What to do when the ground-station link is lost during a mission (`NAV_DLL_ACT`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum GcsLossAction {
@@ -145,14 +137,6 @@ pub enum GcsLossAction {
     ReturnToLaunch,
     /// Land in place.
     Land,
-}
-
-impl GcsLossAction {
-    /// The `NAV_DLL_ACT` conversion of `params::config` (this shim goes when `Vehicle` reads
-    /// `params::Config`).
-    pub fn from_param(v: f64) -> Self {
-        crate::params::config::gcs_loss_action(v as i64)
-    }
 }
 
 /// Why an event was refused.

@@ -200,22 +200,6 @@ impl Vehicle {
 }
 
 #[cfg(test)]
-mod param_default_tests {
-    use super::*;
-    use crate::params::ParamTable;
-
-    /// The parameter table's defaults are the tuned controller of `control::CascadeConfig::default`
-    /// (one tuning, not two that drift apart).
-    #[test]
-    fn default_parameters_build_the_tuned_cascade() {
-        assert_eq!(
-            Vehicle::cascade_config(&ParamTable::new()),
-            CascadeConfig::default()
-        );
-    }
-}
-
-#[cfg(test)]
 mod panic_tests {
     use super::super::{Note, Request};
     use super::*;
