@@ -10,6 +10,8 @@
 //!   overlapping strokes of the "P" do not confuse it.
 
 use crate::truth::TruthSample;
+pub use quad_model::path::distance_to_polyline;
+use quad_model::path::{horizontal_distance_m, miss_distance_m, point_segment};
 use serde::Serialize;
 
 /// The metrics of one flight.
@@ -42,34 +44,6 @@ pub enum SummaryError {
     NeverStarted,
 }
 
-fn dist2(a: [f64; 2], b: [f64; 2]) -> f64 {
-    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt()
-}
-
-/// Distance from `p` to segment `a`-`b` (horizontal) and the fraction along it of the nearest point.
-fn point_segment(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> (f64, f64) {
-    let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
-    let len2 = dx * dx + dy * dy;
-    let t = if len2 > 0.0 {
-        (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / len2).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    (dist2(p, [a[0] + t * dx, a[1] + t * dy]), t)
-}
-
-/// Horizontal distance from `p` to the polyline (infinite if it has fewer than 2 points).
-pub fn distance_to_polyline(p: [f64; 2], polyline: &[[f64; 3]]) -> f64 {
-    polyline
-        .windows(2)
-        .map(|w| point_segment(p, xy(&w[0]), xy(&w[1])).0)
-        .fold(f64::INFINITY, f64::min)
-}
-
-fn xy(p: &[f64; 3]) -> [f64; 2] {
-    [p[0], p[1]]
-}
-
 /// Compute the metrics of `samples` against `reference` (local ENU corners with their altitudes).
 pub fn path_metrics(
     samples: &[TruthSample],
@@ -93,16 +67,17 @@ pub fn path_metrics(
     let at_first = samples
         .iter()
         .position(|s| {
-            dist2(xy(&s.pos_enu_m), xy(&first)) < 0.1 && (s.pos_enu_m[2] - first[2]).abs() < 0.1
+            horizontal_distance_m(s.pos_enu_m, first) < 0.1
+                && (s.pos_enu_m[2] - first[2]).abs() < 0.1
         })
         .ok_or(SummaryError::NeverStarted)?;
     let i0 = (at_first..samples.len())
-        .find(|&i| dist2(xy(&samples[i].pos_enu_m), xy(&first)) >= 0.01)
+        .find(|&i| horizontal_distance_m(samples[i].pos_enu_m, first) >= 0.01)
         .map_or(at_first, |i| i.saturating_sub(1).max(at_first));
     let i1 = (i0..samples.len())
         .min_by(|&a, &b| {
-            let da = dist2(xy(&samples[a].pos_enu_m), xy(&last));
-            let db = dist2(xy(&samples[b].pos_enu_m), xy(&last));
+            let da = horizontal_distance_m(samples[a].pos_enu_m, last);
+            let db = horizontal_distance_m(samples[b].pos_enu_m, last);
             da.total_cmp(&db)
         })
         .unwrap_or(i0);
@@ -114,14 +89,14 @@ pub fn path_metrics(
         .windows(2)
         .scan(0.0, |acc, w| {
             let start = *acc;
-            *acc += dist2(xy(&w[0]), xy(&w[1]));
+            *acc += horizontal_distance_m(w[0], w[1]);
             Some(start)
         })
         .collect();
     let (mut progress_seg, mut progress_s) = (0usize, 0.0);
     let (mut sum_ct2, mut max_ct, mut sum_alt2) = (0.0, 0.0f64, 0.0);
     for s in stretch {
-        let p = xy(&s.pos_enu_m);
+        let p = s.pos_enu_m;
         let ct = distance_to_polyline(p, reference);
         sum_ct2 += ct * ct;
         max_ct = max_ct.max(ct);
@@ -129,9 +104,9 @@ pub fn path_metrics(
         // overlap (distances tie) the candidate closest ahead in arc length wins.
         let mut best = (f64::INFINITY, progress_seg, 0.0, progress_s);
         for k in progress_seg..(progress_seg + 3).min(segs) {
-            let (a, b) = (xy(&reference[k]), xy(&reference[k + 1]));
+            let (a, b) = (reference[k], reference[k + 1]);
             let (d, t) = point_segment(p, a, b);
-            let s_c = seg_start_s[k] + t * dist2(a, b);
+            let s_c = seg_start_s[k] + t * horizontal_distance_m(a, b);
             // Going back along the path costs a hundred times more than going on: at a reversal
             // (the C's bottom stroke) the vehicle turns short of the corner, and progress must
             // continue on the returning stroke rather than run back along the outgoing one.
@@ -148,15 +123,7 @@ pub fn path_metrics(
     let n = stretch.len() as f64;
     let corner_miss_m: Vec<f64> = reference
         .iter()
-        .map(|c| {
-            if with_arrival.len() == 1 {
-                return dist2(xy(&with_arrival[0].pos_enu_m), xy(c));
-            }
-            with_arrival
-                .windows(2)
-                .map(|w| point_segment(xy(c), xy(&w[0].pos_enu_m), xy(&w[1].pos_enu_m)).0)
-                .fold(f64::INFINITY, f64::min)
-        })
+        .map(|c| miss_distance_m(*c, with_arrival))
         .collect();
     Ok(PathMetrics {
         rms_cross_track_m: (sum_ct2 / n).sqrt(),

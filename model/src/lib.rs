@@ -11,7 +11,9 @@
 //! - [`subsystems`]: the four decoupled x / y / z / yaw systems in rotor units and their recombination.
 //! - [`frames`]: ENU/FLU <-> NED/FRD and quaternion conversions for the MAVLink boundary.
 //! - [`geo`]: WGS-84 latitude/longitude/altitude <-> local ENU around home (one formula for every tool).
-//! - [`letters`]: the course's "MPC" letters reference path.
+//! - [`letters`]: the course's "MPC" letters reference path (stepped, paced).
+//! - [`trajectory`]: a polyline flown with a corner-speed profile (the letters as a trajectory).
+//! - [`path`]: cross-track distance to a polyline, corner miss and closest approach.
 //!
 //! Frames: world ENU (x east, y north, z up); Euler angles roll α, pitch β, yaw γ with
 //! R = Rx(α)·Ry(β)·Rz(γ) body to world; the Euler rates equal the body rates (the course's simplification).
@@ -23,8 +25,10 @@ pub mod frames;
 pub mod geo;
 pub mod letters;
 pub mod params;
+pub mod path;
 pub mod state;
 pub mod subsystems;
+pub mod trajectory;
 
 pub use discrete::{expm, zoh};
 pub use dynamics::{jacobians, rk4_step, trim_input};

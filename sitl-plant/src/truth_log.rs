@@ -88,6 +88,14 @@ pub struct TruthSample {
     pub landed: bool,
 }
 
+/// A sample's horizontal position: the cross-track, corner-miss and closest-approach measures
+/// of [`quad_model::path`] work on a truth log directly.
+impl quad_model::path::Xy for TruthSample {
+    fn xy(&self) -> [f64; 2] {
+        [self.pos_enu_m[0], self.pos_enu_m[1]]
+    }
+}
+
 /// Why a truth log could not be read.
 #[derive(Debug, thiserror::Error)]
 pub enum TruthError {

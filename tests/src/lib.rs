@@ -91,10 +91,5 @@ pub fn closest_approach_m(
     t: &[sitl_plant::truth_log::TruthSample],
     (e, n, alt): (f64, f64, f64),
 ) -> f64 {
-    t.iter()
-        .map(|s| {
-            let p = s.pos_enu_m;
-            ((p[0] - e).powi(2) + (p[1] - n).powi(2) + (p[2] - alt).powi(2)).sqrt()
-        })
-        .fold(f64::INFINITY, f64::min)
+    quad_model::path::closest_approach_m(t.iter().map(|s| s.pos_enu_m), [e, n, alt])
 }
