@@ -1,6 +1,7 @@
 //! Disturbances acting on the truth vehicle, and the command-line schedule that switches them on.
 
 use nalgebra::Vector3;
+use quad_model::Input4;
 
 /// The disturbances in effect at one instant.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -9,6 +10,9 @@ pub struct Disturbances {
     pub extra_mass_kg: f64,
     /// Added to every rotor input before the clip to [0, 1.5] (the course's -0.1 case).
     pub rotor_bias: f64,
+    /// Added to each rotor's input as well, before the clip: an imbalance (a constant moment on
+    /// x, y or yaw). Zero in the simulator process; the in-process flights set it.
+    pub rotor_offsets: Input4,
     /// Constant external force, world ENU, N.
     pub wind_enu_n: Vector3<f64>,
 }
@@ -18,6 +22,7 @@ impl Default for Disturbances {
         Self {
             extra_mass_kg: 0.0,
             rotor_bias: 0.0,
+            rotor_offsets: Input4::zeros(),
             wind_enu_n: Vector3::zeros(),
         }
     }
@@ -30,6 +35,8 @@ pub enum Change {
     Payload(f64),
     /// Set the rotor bias.
     RotorBias(f64),
+    /// Set the per-rotor offsets.
+    RotorOffsets(Input4),
     /// Set the wind force, ENU, N.
     Wind(Vector3<f64>),
 }
@@ -57,6 +64,7 @@ impl Schedule {
             match change {
                 Change::Payload(kg) => d.extra_mass_kg = kg,
                 Change::RotorBias(b) => d.rotor_bias = b,
+                Change::RotorOffsets(o) => d.rotor_offsets = o,
                 Change::Wind(w) => d.wind_enu_n = w,
             }
             self.pending.remove(0);

@@ -76,9 +76,15 @@ impl Plant {
         &self.params
     }
 
-    /// The rotor inputs the physics sees: commanded plus bias, then clipped to the rotor range.
+    /// The rotor inputs the physics sees: commanded plus bias and offsets, then clipped to the
+    /// rotor range.
     pub fn effective_input(&self, u: &Input4) -> Input4 {
-        clip_input(&self.params, &u.add_scalar(self.disturbances.rotor_bias))
+        clip_input(&self.params, &self.disturbed(u))
+    }
+
+    /// The command with the rotor bias and offsets added (before the clip).
+    fn disturbed(&self, u: &Input4) -> Input4 {
+        u.add_scalar(self.disturbances.rotor_bias) + self.disturbances.rotor_offsets
     }
 
     /// World ENU acceleration at the current state under `u`, m/s^2 (zero while landed).
@@ -90,7 +96,7 @@ impl Plant {
         let dx = quad_model::dynamics::f_with_force(
             &p,
             &self.x,
-            &u.add_scalar(self.disturbances.rotor_bias),
+            &self.disturbed(u),
             &self.disturbances.wind_enu_n,
         );
         dx.fixed_rows::<3>(ix::VX).into()
@@ -114,7 +120,7 @@ impl Plant {
 
     fn substep(&mut self, u: &Input4, dt: f64) {
         let p = self.params.with_payload(self.disturbances.extra_mass_kg);
-        let u_biased = u.add_scalar(self.disturbances.rotor_bias);
+        let u_biased = self.disturbed(u);
         let wind = self.disturbances.wind_enu_n;
         if self.landed {
             // Level on the ground, so the thrust points straight up.
@@ -245,6 +251,27 @@ mod tests {
             (a[0] - 0.5).abs() < 1e-9 && (a[1] + 0.2).abs() < 1e-9,
             "wind: {a}"
         );
+    }
+
+    #[test]
+    fn rotor_offsets_add_to_each_rotor_and_tilt_the_vehicle() {
+        use crate::disturbance::Change;
+        let p = Params::nominal();
+        let offsets = Input4::new(-0.05, 0.0, 0.05, 0.0);
+        let schedule = Schedule::default()
+            .at(0.0, Change::RotorBias(-0.1))
+            .at(0.0, Change::RotorOffsets(offsets));
+        let mut x = State12::zeros();
+        x[ix::Z] = 10.0;
+        let mut plant = Plant::new(p.clone(), 1000.0, schedule).with_state(x);
+        let us = trim_input(&p);
+        let expected = clip_input(&p, &(us.add_scalar(-0.1) + offsets));
+        assert_eq!(plant.effective_input(&us), expected);
+        plant.step(&us, 0.5);
+        let tilted = plant.state()[ix::ROLL]
+            .abs()
+            .max(plant.state()[ix::PITCH].abs());
+        assert!(tilted > 1e-3, "an imbalance is a moment: tilt {tilted}");
     }
 
     #[test]
