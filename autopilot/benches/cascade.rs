@@ -6,12 +6,14 @@
 //!
 //! Run: `cargo bench -p autopilot --bench cascade`
 
-use autopilot::control::flight::{fly, letters_climbing, Plant};
-use autopilot::control::subsystem::{StepPath, SubsystemMpc, SubsystemSetup};
-use autopilot::control::trajectory::PolylineTrajectory;
+use autopilot::control::subsystem::{StepPath, SubsystemMpc};
 use autopilot::control::{Cascade, CascadeConfig, RefPoint};
 use criterion::{criterion_group, criterion_main, Criterion};
+use quad_model::trajectory::PolylineTrajectory;
 use quad_model::{Axis, State12};
+use sim_flights::cascade::fly_letters;
+use sim_flights::nominal_plant;
+use sim_flights::reference::letters_climbing;
 use std::hint::black_box;
 use std::time::Instant;
 
@@ -25,20 +27,15 @@ fn record() -> Recording {
     let config = CascadeConfig::offline();
     let (ts, n) = (config.ts_s, config.horizon);
     let path = PolylineTrajectory::letters(40.0);
-    let reference = move |t: f64| letters_climbing(&path, t);
-    let mut cascade = Cascade::new(&config).unwrap();
-    let log = fly(
-        &mut cascade,
-        &Plant::default(),
-        State12::zeros(),
-        40.0,
-        true,
-        &reference,
-    );
+    let log = fly_letters(&config, &mut nominal_plant(), 40.0);
     let windows = log
         .t_s
         .iter()
-        .map(|&t| (0..=n).map(|k| reference(t + k as f64 * ts)).collect())
+        .map(|&t| {
+            (0..=n)
+                .map(|k| letters_climbing(&path, t + k as f64 * ts))
+                .collect()
+        })
         .collect();
     Recording {
         states: log.x,
@@ -48,17 +45,7 @@ fn record() -> Recording {
 
 fn subsystem(axis: Axis) -> SubsystemMpc {
     let c = CascadeConfig::default();
-    let i = axis.index();
-    let mut m = SubsystemMpc::new(&SubsystemSetup {
-        axis,
-        ts_s: c.ts_s,
-        horizon: c.horizon,
-        q_diag: c.q_diag[i].clone(),
-        r: c.r[i],
-        terminal_input_margin: c.terminal_input_margin[i],
-        time_limit_s: c.solver_time_fraction * c.ts_s,
-    })
-    .unwrap();
+    let mut m = SubsystemMpc::new(&c.subsystem_setup(axis)).unwrap();
     m.shortcut_enabled = false;
     m
 }

@@ -4,11 +4,13 @@
 //! The states and reference horizons are those of a recorded NMPC flight of the letters, replayed
 //! in order, so every real-time iteration continues from the previous one as it does in flight.
 
-use autopilot::control::nmpc::sim::{fly, letters_reference, Plant};
 use autopilot::control::nmpc::{Disturbance, Nmpc, NmpcConfig};
 use autopilot::control::{Cascade, CascadeConfig, RefPoint};
 use criterion::{criterion_group, criterion_main, Criterion};
 use quad_model::State12;
+use sim_flights::nmpc::fly;
+use sim_flights::nominal_plant;
+use sim_flights::reference::letters_reference;
 use std::hint::black_box;
 use std::time::{Duration, Instant};
 
@@ -28,7 +30,7 @@ fn record(horizon: usize) -> Recording {
     let mut nmpc = Nmpc::new(&config).unwrap();
     let mut horizons = Vec::new();
     let log = fly(
-        &mut Plant::nominal(),
+        &mut nominal_plant(),
         TS,
         horizon,
         400,

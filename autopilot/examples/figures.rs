@@ -3,17 +3,17 @@
 //!
 //! Run from the workspace root: `cargo run -p autopilot --release --example figures`
 
-use autopilot::control::flight::{
-    altitude_recovery, fly, linear_response, path_metrics, settling_time, FlightLog, PathMetrics,
-    Plant,
-};
-use autopilot::control::subsystem::{SubsystemMpc, SubsystemSetup};
-use autopilot::control::trajectory::PolylineTrajectory;
+use autopilot::control::subsystem::SubsystemMpc;
 use autopilot::control::{Cascade, CascadeConfig, RefPoint};
 use nalgebra::{DVector, Vector3};
 use quad_model::letters::{course_reference, CORNERS_M, COURSE_DURATION_S};
 use quad_model::{ix, Axis, Params, State12};
 use quad_plots::{render, Chart, Figure, Polygon, Series, PALETTE};
+use sim_flights::cascade::{
+    altitude_recovery, fly, fly_letters, linear_response, path_metrics, settling_time, FlightLog,
+    PathMetrics,
+};
+use sim_flights::Truth;
 use std::path::{Path, PathBuf};
 
 const T: f64 = COURSE_DURATION_S;
@@ -35,51 +35,25 @@ fn tuned_config(ts_s: f64) -> CascadeConfig {
     }
 }
 
-fn setup(c: &CascadeConfig, axis: Axis) -> SubsystemSetup {
-    let i = axis.index();
-    SubsystemSetup {
-        axis,
-        ts_s: c.ts_s,
-        horizon: c.horizon,
-        q_diag: c.q_diag[i].clone(),
-        r: c.r[i],
-        terminal_input_margin: c.terminal_input_margin[i],
-        time_limit_s: 10.0,
-    }
-}
-
 fn z_ref(t: f64) -> f64 {
     (t / T).min(1.0)
 }
 
 /// Letters flight: the tuned design follows the time-parametrised path with preview; the seed
 /// design steps the course's reference.
-fn letters(config: &CascadeConfig, seed_style: bool, plant: &Plant) -> FlightLog {
+fn letters(config: &CascadeConfig, seed_style: bool, truth: &Truth) -> FlightLog {
+    if !seed_style {
+        return fly_letters(config, &mut truth.plant(), T + 3.0);
+    }
     let mut cascade = Cascade::new(config).expect("valid configuration");
-    let path = PolylineTrajectory::letters(T);
     let reference = |t: f64| {
-        if seed_style {
-            let r = course_reference(t, T);
-            RefPoint {
-                pos_enu_m: Vector3::new(r[0], r[1], r[2].min(1.0)),
-                yaw_rad: 0.0,
-            }
-        } else {
-            let (x, y) = path.position(t);
-            RefPoint {
-                pos_enu_m: Vector3::new(x, y, z_ref(t)),
-                yaw_rad: 0.0,
-            }
+        let r = course_reference(t, T);
+        RefPoint {
+            pos_enu_m: Vector3::new(r[0], r[1], r[2].min(1.0)),
+            yaw_rad: 0.0,
         }
     };
-    fly(
-        &mut cascade,
-        plant,
-        State12::zeros(),
-        T + 3.0,
-        !seed_style,
-        &reference,
-    )
+    fly(&mut cascade, &mut truth.plant(), T + 3.0, false, &reference)
 }
 
 fn xy(log: &FlightLog) -> Vec<(f64, f64)> {
@@ -140,7 +114,7 @@ fn terminal_sets(dir: &Path) {
             ("seed Q = I, R = 10", &seed, PALETTE[1]),
             ("tuned", &tuned, PALETTE[0]),
         ] {
-            let m = SubsystemMpc::new(&setup(c, axis)).expect("terminal set");
+            let m = SubsystemMpc::new(&c.subsystem_setup(axis)).expect("terminal set");
             let ts = m.terminal_set();
             polygons.push(Polygon {
                 label: format!("{label} ({} facets, t* = {})", ts.set.n_rows(), ts.steps),
@@ -196,7 +170,7 @@ fn responses(dir: &Path, tracking: bool) -> [[f64; 2]; 4] {
         .into_iter()
         .enumerate()
         {
-            let mut m = SubsystemMpc::new(&setup(&c, axis)).expect("mpc");
+            let mut m = SubsystemMpc::new(&c.subsystem_setup(axis)).expect("mpc");
             let mut x0 = vec![0.0; axis.states().len()];
             x0[axis.output_index()] = start;
             let (y, w) = linear_response(&mut m, &x0, r, 120);
@@ -269,9 +243,9 @@ fn responses(dir: &Path, tracking: bool) -> [[f64; 2]; 4] {
 }
 
 fn letters_figure(dir: &Path) -> (PathMetrics, PathMetrics, PathMetrics) {
-    let tuned = letters(&tuned_config(0.1), false, &Plant::default());
-    let tuned2 = letters(&tuned_config(0.2), false, &Plant::default());
-    let seed = letters(&seed_config(0.1), true, &Plant::default());
+    let tuned = letters(&tuned_config(0.1), false, &Truth::default());
+    let tuned2 = letters(&tuned_config(0.2), false, &Truth::default());
+    let seed = letters(&seed_config(0.1), true, &Truth::default());
     let m = |l: &FlightLog| path_metrics(l, &CORNERS_M, &z_ref);
     let (mt, mt2, ms) = (m(&tuned), m(&tuned2), m(&seed));
     let label = |name: &str, m: &PathMetrics| {
@@ -354,56 +328,56 @@ fn letters_figure(dir: &Path) -> (PathMetrics, PathMetrics, PathMetrics) {
 fn offset_free(dir: &Path) -> Vec<(String, f64, f64, f64)> {
     let mut rows = Vec::new();
     let p = Params::nominal();
-    let cases: Vec<(String, CascadeConfig, bool, Plant)> = vec![
+    let cases: Vec<(String, CascadeConfig, bool, Truth)> = vec![
         (
             "tuned, bias -0.1, Ts 0.1".into(),
             tuned_config(0.1),
             false,
-            Plant {
+            Truth {
                 rotor_bias: -0.1,
-                ..Plant::default()
+                ..Truth::default()
             },
         ),
         (
             "tuned, payload 1.14 kg, Ts 0.1".into(),
             tuned_config(0.1),
             false,
-            Plant {
+            Truth {
                 params: p.with_payload(1.14),
-                ..Plant::default()
+                ..Truth::default()
             },
         ),
         (
             "tuned, bias -0.1, Ts 0.2".into(),
             tuned_config(0.2),
             false,
-            Plant {
+            Truth {
                 rotor_bias: -0.1,
-                ..Plant::default()
+                ..Truth::default()
             },
         ),
         (
             "seed-style, bias -0.1, Ts 0.1".into(),
             seed_config(0.1),
             true,
-            Plant {
+            Truth {
                 rotor_bias: -0.1,
-                ..Plant::default()
+                ..Truth::default()
             },
         ),
         (
             "seed-style, bias -0.1, Ts 0.2".into(),
             seed_config(0.2),
             true,
-            Plant {
+            Truth {
                 rotor_bias: -0.1,
-                ..Plant::default()
+                ..Truth::default()
             },
         ),
     ];
     let mut logs = Vec::new();
-    for (name, c, seed, plant) in &cases {
-        let log = letters(c, *seed, plant);
+    for (name, c, seed, truth) in &cases {
+        let log = letters(c, *seed, truth);
         let zr: &dyn Fn(f64) -> f64 = if *seed {
             &|t| course_reference(t, T)[2].min(1.0)
         } else {
@@ -568,7 +542,7 @@ fn study(dir: &Path) -> Vec<(String, PathMetrics)> {
     for (title, configs) in variants {
         let mut series = vec![polyline()];
         for (i, (label, c)) in configs.into_iter().enumerate() {
-            let log = letters(&c, false, &Plant::default());
+            let log = letters(&c, false, &Truth::default());
             let m = path_metrics(&log, &CORNERS_M, &z_ref);
             series.push(
                 Series::new(

@@ -4,16 +4,16 @@
 //!
 //! `cargo run --release -p autopilot --example nmpc_figures [out_dir]` (default `docs/figures`).
 
-use autopilot::control::nmpc::sim::{
-    errors, fly, letters_cross_track_m, letters_reference, offline_config, segment_distance,
-    step_reference, FlightErrors, LogRow, Plant,
-};
 use autopilot::control::nmpc::{ControllerKind, Disturbance, DisturbanceObserver, Nmpc, Switcher};
 use autopilot::control::{Cascade, CascadeConfig, RefPoint};
 use nalgebra::Vector2;
 use plotters::prelude::*;
 use quad_model::ix;
 use quad_model::letters::CORNERS_M;
+use quad_model::path::point_segment;
+use sim_flights::nmpc::{errors, fly, letters_cross_track_m, offline_config, FlightErrors, LogRow};
+use sim_flights::nominal_plant;
+use sim_flights::reference::{letters_reference, step_reference};
 use std::error::Error;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -24,7 +24,7 @@ type Res<T> = Result<T, Box<dyn Error>>;
 fn fly_linear(periods: usize, reference: fn(f64) -> RefPoint) -> Vec<LogRow> {
     let mut cascade = Cascade::new(&CascadeConfig::offline()).expect("cascade");
     fly(
-        &mut Plant::nominal(),
+        &mut nominal_plant(),
         TS,
         50,
         periods,
@@ -48,7 +48,7 @@ fn fly_nmpc(
     let (mut prep, mut feed, mut failures) = (Vec::new(), Vec::new(), 0);
     let mut fallback = Cascade::new(&CascadeConfig::offline()).expect("cascade");
     let log = fly(
-        &mut Plant::nominal(),
+        &mut nominal_plant(),
         TS,
         horizon,
         periods,
@@ -298,7 +298,7 @@ fn main() -> Res<()> {
     let lin = fly_linear(letters_periods, letters_reference);
     let mut sw = Switcher::new(&offline_config(ControllerKind::Nonlinear, 50))?;
     let nl = fly(
-        &mut Plant::nominal(),
+        &mut nominal_plant(),
         TS,
         50,
         letters_periods,
@@ -307,7 +307,7 @@ fn main() -> Res<()> {
     );
     let mut sw20 = Switcher::new(&offline_config(ControllerKind::Nonlinear, 20))?;
     let nl20 = fly(
-        &mut Plant::nominal(),
+        &mut nominal_plant(),
         TS,
         20,
         letters_periods,
@@ -318,14 +318,14 @@ fn main() -> Res<()> {
     let step_lin = fly_linear(step_periods, step_reference);
     let mut sws = Switcher::new(&offline_config(ControllerKind::Nonlinear, 50))?;
     let step_nl = fly(
-        &mut Plant::nominal(),
+        &mut nominal_plant(),
         TS,
         50,
         step_periods,
         step_reference,
         |t, x, r| sws.step(t, x, r).u,
     );
-    let line_err = |p: Vector2<f64>| segment_distance(p, Vector2::zeros(), Vector2::new(2.0, 2.0));
+    let line_err = |p: Vector2<f64>| point_segment(p, Vector2::zeros(), Vector2::new(2.0, 2.0)).0;
 
     println!("| flight | cross-track RMS [cm] | cross-track max [cm] | altitude RMS [cm] | 3-D RMS to the moving reference [cm] | rotor range |");
     println!("|---|---|---|---|---|---|");

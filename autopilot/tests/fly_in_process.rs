@@ -263,14 +263,8 @@ fn tiny_acceptance_radius_fly_through_corners_complete() {
     let mut sim = Sim::new();
     let mut notes = vec![];
     run_until(&mut v, &mut sim, 0.2, &mut notes, |_, _| false);
-    let corners = [
-        (0.0, 1.0),
-        (0.5, 0.5),
-        (1.0, 1.0),
-        (1.0, 0.0),
-        (1.5, 0.0),
-        (1.5, 1.0),
-    ];
+    // The M and the P's first stroke.
+    let corners = &quad_model::letters::CORNERS_M[1..7];
     let mut items = vec![RawItem {
         seq: 0,
         frame: frame::MISSION,

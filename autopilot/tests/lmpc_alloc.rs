@@ -6,11 +6,11 @@
 //! allocation per solver call. So: zero allocations on steps where every axis took the
 //! shortcut, and at most one per QP actually solved otherwise.
 
-use autopilot::control::flight::letters_climbing;
-use autopilot::control::trajectory::PolylineTrajectory;
 use autopilot::control::{Cascade, CascadeConfig, RefPoint, StepPath};
 use nalgebra::Vector3;
+use quad_model::trajectory::PolylineTrajectory;
 use quad_model::{rk4_step, Params, State12};
+use sim_flights::reference::letters_climbing;
 mod alloc_counter;
 
 #[global_allocator]

@@ -1,12 +1,12 @@
 //! The nonlinear model (RK4 at 1 kHz, ZOH per period, in process) flying the letters with the
 //! cascade: the seed's section 4 and 5 deliverables, with the reference trajectory previewed.
 
-use autopilot::control::flight::{altitude_recovery, fly, path_metrics, FlightLog, Plant};
-use autopilot::control::trajectory::PolylineTrajectory;
 use autopilot::control::{Cascade, CascadeConfig, RefPoint};
 use nalgebra::Vector3;
 use quad_model::letters::{CORNERS_M, COURSE_DURATION_S};
 use quad_model::{Params, State12};
+use sim_flights::cascade::{altitude_recovery, fly, fly_letters, path_metrics, FlightLog};
+use sim_flights::Truth;
 
 const T: f64 = COURSE_DURATION_S;
 
@@ -14,34 +14,18 @@ fn z_ref(t: f64) -> f64 {
     (t / T).min(1.0)
 }
 
-fn letters(ts_s: f64, plant: &Plant) -> FlightLog {
+fn letters(ts_s: f64, truth: &Truth) -> FlightLog {
     let config = CascadeConfig {
         ts_s,
         ..CascadeConfig::offline()
     };
-    let mut cascade = Cascade::new(&config).unwrap();
-    let path = PolylineTrajectory::letters(T);
-    let reference = |t: f64| {
-        let (x, y) = path.position(t);
-        RefPoint {
-            pos_enu_m: Vector3::new(x, y, z_ref(t)),
-            yaw_rad: 0.0,
-        }
-    };
-    fly(
-        &mut cascade,
-        plant,
-        State12::zeros(),
-        T + 3.0,
-        true,
-        &reference,
-    )
+    fly_letters(&config, &mut truth.plant(), T + 3.0)
 }
 
 #[test]
 fn letters_pass_every_corner_within_the_tilt_limits_at_both_periods() {
     for ts in [0.1, 0.2] {
-        let log = letters(ts, &Plant::default());
+        let log = letters(ts, &Truth::default());
         let m = path_metrics(&log, &CORNERS_M, &z_ref);
         println!(
             "Ts {ts}: {m:?}, softened {}, fallbacks {}",
@@ -99,17 +83,17 @@ fn offset_free_with_the_rotor_bias_and_with_a_payload() {
     let bias_mass = -(-0.1) * 4.0 * p.k_f_n / p.g_m_s2;
     let log = letters(
         0.1,
-        &Plant {
+        &Truth {
             rotor_bias: -0.1,
-            ..Plant::default()
+            ..Truth::default()
         },
     );
     assert_offset_free(&log, bias_mass, "bias -0.1");
     let log = letters(
         0.1,
-        &Plant {
+        &Truth {
             params: p.with_payload(1.14),
-            ..Plant::default()
+            ..Truth::default()
         },
     );
     assert_offset_free(&log, 1.14, "payload 1.14 kg");
@@ -129,11 +113,12 @@ fn without_the_observer_the_bias_leaves_an_offset() {
     };
     let mut x0 = State12::zeros();
     x0[quad_model::ix::Z] = 1.0;
-    let plant = Plant {
+    let mut plant = Truth {
         rotor_bias: -0.1,
-        ..Plant::default()
-    };
-    let log = fly(&mut cascade, &plant, x0, 10.0, true, &hold);
+        ..Truth::default()
+    }
+    .plant_at(x0);
+    let log = fly(&mut cascade, &mut plant, 10.0, true, &hold);
     let z_end = log.x.last().unwrap()[quad_model::ix::Z];
     assert!(z_end < 0.99, "steady offset expected, z = {z_end}");
     assert!(log.extra_mass_kg.iter().all(Option::is_none));
@@ -154,12 +139,13 @@ fn hover_with_imbalance(offset_free_xy: bool) -> (f64, Vec<f64>) {
     };
     let mut x0 = State12::zeros();
     x0.fixed_rows_mut::<3>(quad_model::ix::X).copy_from(&target);
-    let plant = Plant {
+    let mut plant = Truth {
         // u = u_s + T_xᵀ w with T_x = [-1, 0, 1, 0]: this is w_x = +0.05 on top of the command
         rotor_offsets: quad_model::Input4::new(-0.05, 0.0, 0.05, 0.0),
-        ..Plant::default()
-    };
-    let log = fly(&mut cascade, &plant, x0, 20.0, true, &hold);
+        ..Truth::default()
+    }
+    .plant_at(x0);
+    let log = fly(&mut cascade, &mut plant, 20.0, true, &hold);
     let err = (log.x.last().unwrap()[quad_model::ix::X] - 1.0).abs();
     let d: Vec<f64> = log.w.iter().map(|w| w[0]).collect();
     (err, d)

@@ -9,19 +9,9 @@ use quad_model::{Axis, Params, Subsystem};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+/// Offline: a loaded test machine must not turn into MaxTime fallbacks.
 fn setup(axis: Axis) -> SubsystemSetup {
-    let c = CascadeConfig::default();
-    let i = axis.index();
-    SubsystemSetup {
-        axis,
-        ts_s: c.ts_s,
-        horizon: c.horizon,
-        q_diag: c.q_diag[i].clone(),
-        r: c.r[i],
-        terminal_input_margin: c.terminal_input_margin[i],
-        // offline: a loaded test machine must not turn into MaxTime fallbacks
-        time_limit_s: 10.0,
-    }
+    CascadeConfig::offline().subsystem_setup(axis)
 }
 
 struct Run {
@@ -64,7 +54,7 @@ fn closed_loop(mpc: &mut SubsystemMpc, x0: &[f64], r: f64, steps: usize) -> Run 
 fn settling_time(y: &[f64], r: f64, tol: f64, ts: f64) -> f64 {
     let mut with_start = vec![f64::INFINITY];
     with_start.extend_from_slice(y);
-    autopilot::control::flight::settling_time(&with_start, r, tol, ts)
+    sim_flights::cascade::settling_time(&with_start, r, tol, ts)
 }
 
 /// The aims (the course asks for 8 s): x, y 6.0 s, z 2.0 s, yaw 2.8 s.

@@ -2,11 +2,13 @@
 //! payload the vehicle returns to the reference, because the disturbance estimate enters the
 //! prediction model. Without the estimate the same flight keeps an offset (the test can fail).
 
-use autopilot::control::nmpc::sim::{fly, letters_reference, offline_config, Plant};
 use autopilot::control::nmpc::{ControllerKind, Switcher, SwitcherConfig};
 use autopilot::control::RefPoint;
 use nalgebra::Vector3;
 use quad_model::{ix, Params, State12};
+use sim_flights::nmpc::{fly, offline_config};
+use sim_flights::reference::letters_reference;
+use sim_flights::{Plant, Truth};
 
 const TS: f64 = 0.1;
 
@@ -23,11 +25,12 @@ fn plant(rotor_bias: f64, payload_kg: f64) -> Plant {
     x[ix::Y] = -1.0;
     x[ix::Z] = 2.0;
     x[ix::YAW] = 0.3;
-    Plant {
+    Truth {
         params: Params::nominal().with_payload(payload_kg),
         rotor_bias,
-        x,
+        ..Truth::default()
     }
+    .plant_at(x)
 }
 
 /// Final position error and the worst altitude drop of a 20 s hold.
@@ -80,8 +83,11 @@ fn payload_is_rejected() {
 #[test]
 fn letters_with_bias_end_on_the_last_corner() {
     let mut sw = Switcher::new(&offline_config(ControllerKind::Nonlinear, 50)).unwrap();
-    let mut p = Plant::nominal();
-    p.rotor_bias = -0.1;
+    let mut p = Truth {
+        rotor_bias: -0.1,
+        ..Truth::default()
+    }
+    .plant();
     let log = fly(&mut p, TS, 50, 500, letters_reference, |t, x, r| {
         sw.step(t, x, r).u
     });

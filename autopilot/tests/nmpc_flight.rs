@@ -1,13 +1,13 @@
 //! The NMPC against the linear cascade on the nonlinear plant (1 kHz RK4, ZOH per period).
 
-use autopilot::control::nmpc::sim::{
-    errors, fly, letters_cross_track_m, letters_reference, offline_config, segment_distance,
-    step_reference, FlightErrors, LogRow, Plant,
-};
 use autopilot::control::nmpc::{ControllerKind, Switcher};
 use autopilot::control::{Cascade, CascadeConfig};
 use nalgebra::Vector2;
-use quad_model::ix;
+use quad_model::path::point_segment;
+use quad_model::{ix, State12};
+use sim_flights::nmpc::{errors, fly, letters_cross_track_m, offline_config, FlightErrors, LogRow};
+use sim_flights::reference::{letters_reference, step_reference};
+use sim_flights::{nominal_plant, Plant, Truth};
 
 const TS: f64 = 0.1;
 
@@ -43,7 +43,7 @@ fn letters_errors(log: &[LogRow]) -> FlightErrors {
 fn step_errors(log: &[LogRow]) -> FlightErrors {
     let target = step_reference(0.0).pos_enu_m;
     errors(log, |p| {
-        segment_distance(p, Vector2::zeros(), Vector2::new(target[0], target[1]))
+        point_segment(p, Vector2::zeros(), Vector2::new(target[0], target[1])).0
     })
 }
 
@@ -51,12 +51,12 @@ fn step_errors(log: &[LogRow]) -> FlightErrors {
 fn nmpc_flies_the_letters_better_than_the_linear_cascade() {
     let periods = 450;
     let lin = letters_errors(&fly_linear(
-        &mut Plant::nominal(),
+        &mut nominal_plant(),
         periods,
         letters_reference,
     ));
     for horizon in [20, 50] {
-        let (log, sw) = fly_nonlinear(&mut Plant::nominal(), horizon, periods, letters_reference);
+        let (log, sw) = fly_nonlinear(&mut nominal_plant(), horizon, periods, letters_reference);
         let nl = letters_errors(&log);
         eprintln!(
             "letters N={horizon}: nmpc {nl:?} linear {lin:?} stats {:?}",
@@ -73,9 +73,9 @@ fn nmpc_flies_the_letters_better_than_the_linear_cascade() {
 #[test]
 fn nmpc_takes_the_2m_45deg_step_better_than_the_linear_cascade() {
     let periods = 200;
-    let lin_log = fly_linear(&mut Plant::nominal(), periods, step_reference);
+    let lin_log = fly_linear(&mut nominal_plant(), periods, step_reference);
     let lin = step_errors(&lin_log);
-    let (log, sw) = fly_nonlinear(&mut Plant::nominal(), 50, periods, step_reference);
+    let (log, sw) = fly_nonlinear(&mut nominal_plant(), 50, periods, step_reference);
     let nl = step_errors(&log);
     eprintln!("step: nmpc {nl:?} linear {lin:?} stats {:?}", sw.stats());
     let last = log.last().unwrap();
@@ -97,7 +97,7 @@ fn soft_tilt_limit_reduces_the_tilt() {
         let mut sw = Switcher::new(&config).unwrap();
         let mut softened = 0;
         let log = fly(
-            &mut Plant::nominal(),
+            &mut nominal_plant(),
             TS,
             30,
             100,
@@ -142,9 +142,10 @@ fn nmpc_turns_the_short_way_across_the_wrap() {
             yaw_rad: wrap_pi(3.0 + 0.1 * t.min(3.0)),
         }
     }
-    let mut plant = Plant::nominal();
-    plant.x[ix::Z] = 1.0;
-    plant.x[ix::YAW] = 3.0;
+    let mut x0 = State12::zeros();
+    x0[ix::Z] = 1.0;
+    x0[ix::YAW] = 3.0;
+    let mut plant = Truth::default().plant_at(x0);
     let mut sw = Switcher::new(&offline_config(ControllerKind::Nonlinear, 20)).unwrap();
     let log = fly(&mut plant, TS, 20, 150, reference, |t, x, r| {
         let mut wrapped = *x;

@@ -1,10 +1,12 @@
 //! Switching between the linear cascade and the NMPC is bumpless, on the ground and in flight.
 
-use autopilot::control::nmpc::sim::{fly, letters_reference, offline_config, Plant};
 use autopilot::control::nmpc::{ControllerKind, Source, Switcher, SwitcherConfig};
 use autopilot::control::RefPoint;
 use nalgebra::Vector3;
 use quad_model::Input4;
+use sim_flights::nmpc::{fly, offline_config};
+use sim_flights::nominal_plant;
+use sim_flights::reference::letters_reference;
 
 const TS: f64 = 0.1;
 /// The default transfer rate: one normal step of the cascade.
@@ -21,7 +23,7 @@ fn fly_schedule(
     let mut sources = Vec::new();
     let mut step = 0;
     let log = fly(
-        &mut Plant::nominal(),
+        &mut nominal_plant(),
         TS,
         config.nmpc.horizon,
         periods,

@@ -2,7 +2,7 @@
 //! rotor commands, in one allocation-free `step`.
 
 use super::observer::{extra_mass_kg, DisturbanceObserver};
-use super::subsystem::{StepPath, SubsystemMpc, SubsystemSetup};
+use super::subsystem::{StepPath, SubsystemMpc};
 use super::{CascadeConfig, ControlError, ControlOutput, RefPoint};
 use quad_model::{recombine, trim_input, Axis, Params, State12, Subsystem};
 
@@ -64,17 +64,7 @@ impl Cascade {
         let mut mpc = Vec::with_capacity(4);
         let mut observers = Vec::with_capacity(4);
         for axis in Axis::ALL {
-            let i = axis.index();
-            let setup = SubsystemSetup {
-                axis,
-                ts_s: config.ts_s,
-                horizon: config.horizon,
-                q_diag: config.q_diag[i].clone(),
-                r: config.r[i],
-                terminal_input_margin: config.terminal_input_margin[i],
-                time_limit_s: config.solver_time_fraction * config.ts_s,
-            };
-            let mut m = SubsystemMpc::new(&setup)?;
+            let mut m = SubsystemMpc::new(&config.subsystem_setup(axis))?;
             m.shortcut_enabled = config.shortcut;
             mpc.push(m);
             let poles: Option<&[f64]> = match axis {

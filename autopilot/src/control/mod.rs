@@ -6,7 +6,6 @@
 
 pub mod active_set;
 pub mod cascade;
-pub mod flight;
 pub mod invariant;
 pub mod lqr;
 pub mod nmpc;
@@ -15,7 +14,6 @@ pub mod polytope;
 pub mod qp;
 pub mod subsystem;
 pub mod target;
-pub mod trajectory;
 
 pub use cascade::{Cascade, Diagnostics};
 pub use subsystem::StepPath;
@@ -74,6 +72,22 @@ impl CascadeConfig {
         Self {
             solver_time_fraction: Self::NO_TIME_LIMIT,
             ..Self::default()
+        }
+    }
+
+    /// The setup of `axis`'s subsystem MPC under this configuration: its row of every per-axis
+    /// array, and the solver limit `solver_time_fraction * ts_s`. The cascade builds its four
+    /// from here, and so does every study of one subsystem alone (tests, figures, benches).
+    pub fn subsystem_setup(&self, axis: Axis) -> subsystem::SubsystemSetup {
+        let i = axis.index();
+        subsystem::SubsystemSetup {
+            axis,
+            ts_s: self.ts_s,
+            horizon: self.horizon,
+            q_diag: self.q_diag[i].clone(),
+            r: self.r[i],
+            terminal_input_margin: self.terminal_input_margin[i],
+            time_limit_s: self.solver_time_fraction * self.ts_s,
         }
     }
 

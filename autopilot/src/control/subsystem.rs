@@ -480,8 +480,8 @@ fn layout(n: usize, horizon: usize, has_tilt: bool) -> Layout {
     }
 }
 
-/// The fixed QP data: P (upper), A, and the initial q and b (the constant parts stay; the
-/// per-step parts are overwritten by `fill_vectors`).
+/// The fixed QP data: P (upper), A, and the initial q and b (q and the constant parts of b stay;
+/// `SubsystemMpc::fill_b` overwrites the per-step parts of b).
 #[allow(clippy::too_many_arguments)]
 fn build_qp(
     l: &Layout,

@@ -1,5 +1,5 @@
-//! Fixtures shared by the in-process flights: a plant with a flat ground at z = 0 stepped at
-//! 1 kHz and sampled every 10 ms, and the loop that runs the core against it.
+//! Fixtures shared by the in-process flights: the plant's pure core (`sitl_plant::Plant`, its
+//! ground at z = 0, RK4 at 1 kHz) sampled every 10 ms, and the loop that runs the core against it.
 #![allow(dead_code)] // each test crate uses its own part
 
 use autopilot::core::commander::State;
@@ -7,7 +7,8 @@ use autopilot::core::geo::GeoPoint;
 use autopilot::core::vehicle::{Note, Request, Vehicle};
 use autopilot::params::ParamTable;
 use nalgebra::Vector3;
-use quad_model::{ix, rk4_step, Input4, Params, State12};
+use quad_model::{ix, Input4, State12};
+use sim_flights::Plant;
 
 /// The local origin of every in-process flight (PX4's SITL default home).
 pub const ORIGIN: GeoPoint = GeoPoint {
@@ -31,39 +32,32 @@ pub fn vehicle_with(mut params: ParamTable) -> Vehicle {
     Vehicle::new(params, ORIGIN)
 }
 
-/// The nominal vehicle at rest on the ground at the origin.
+/// The nominal vehicle, at first at rest on the ground at the origin, and what the vehicle's core
+/// is fed from it.
 pub struct Sim {
-    /// True parameters.
-    pub p: Params,
-    /// True state.
+    plant: Plant,
+    /// True state after the last step (a copy of the plant's, read by the tests).
     pub x: State12,
-    /// Vehicle time, s.
+    /// Vehicle time, s (the plant's).
     pub t_s: f64,
 }
 
 impl Sim {
     /// At rest at the origin.
     pub fn new() -> Self {
+        let plant = sim_flights::nominal_plant();
         Self {
-            p: Params::nominal(),
-            x: State12::zeros(),
-            t_s: 0.0,
+            x: *plant.state(),
+            t_s: plant.time_s(),
+            plant,
         }
     }
 
-    /// Hold `u` for 10 ms (ten RK4 steps); the ground stops the fall and levels the vehicle.
+    /// Hold `u` for 10 ms (ten RK4 steps of the plant, with its ground contact).
     pub fn step_10ms(&mut self, u: &Input4) {
-        for _ in 0..10 {
-            self.x = rk4_step(&self.p, &self.x, u, &Vector3::zeros(), 0.001);
-            if self.x[ix::Z] <= 0.0 {
-                self.x[ix::Z] = 0.0;
-                self.x[ix::VZ] = self.x[ix::VZ].max(0.0);
-                for k in [ix::VX, ix::VY, ix::WX, ix::WY, ix::WZ, ix::ROLL, ix::PITCH] {
-                    self.x[k] = 0.0;
-                }
-            }
-        }
-        self.t_s += 0.01;
+        self.plant.step(u, 0.01);
+        self.x = *self.plant.state();
+        self.t_s = self.plant.time_s();
     }
 
     /// Position in local NED, m.

@@ -15,14 +15,12 @@
 //! - [`qp`]: variable / row layout and the fixed CSC sparsity.
 //! - [`rti`]: the [`Nmpc`] itself.
 //! - [`observer`]: the minimal force-disturbance estimate used while the cascade's is absent.
-//! - [`sim`]: in-process flights on the nonlinear plant for tests, figures and benchmarks.
 //! - [`switcher`]: [`Switcher`], the linear / nonlinear selection and bumpless transfer.
 
 pub mod model;
 pub mod observer;
 pub mod qp;
 pub mod rti;
-pub mod sim;
 pub mod switcher;
 
 pub use observer::DisturbanceObserver;

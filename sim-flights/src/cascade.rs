@@ -1,43 +1,16 @@
-//! In-process closed-loop flights of the cascade on the nonlinear model (RK4 at 1 kHz, the input
-//! held over each control period), and the letters metrics. Used by the tests, the figures and
-//! the benches; no MAVLink, no clocks.
+//! Closed-loop flights of the linear MPC cascade on the plant, logged at every 1 kHz sub-step,
+//! their path metrics, and one subsystem MPC on its own discrete linear model.
 
-use super::trajectory::{distance_to_polyline, PolylineTrajectory};
-use super::{Cascade, RefPoint};
+use crate::reference::letters_climbing;
+use crate::{Plant, RATE_HZ};
+use autopilot::control::subsystem::SubsystemMpc;
+use autopilot::control::{Cascade, CascadeConfig, RefPoint};
 use nalgebra::Vector3;
+use quad_model::letters::COURSE_DURATION_S;
+use quad_model::path::{distance_to_polyline, miss_distance_m};
 use quad_model::state::StateExt;
-use quad_model::{rk4_step, Input4, Params, State12};
-
-/// The letters reference the cascade's flights use: `path` in the plane (its corner-speed
-/// profile), climbing 1 m over the first 40 s.
-pub fn letters_climbing(path: &PolylineTrajectory, t_s: f64) -> RefPoint {
-    let (x, y) = path.position(t_s);
-    RefPoint {
-        pos_enu_m: Vector3::new(x, y, (t_s / 40.0).min(1.0)),
-        yaw_rad: 0.0,
-    }
-}
-
-/// The simulated vehicle: its true parameters and a rotor bias added to every command.
-#[derive(Clone, Debug)]
-pub struct Plant {
-    /// True parameters (nominal, or with a payload).
-    pub params: Params,
-    /// Added to all four rotor commands before the model's clip (the course's `BIAS`).
-    pub rotor_bias: f64,
-    /// Per-rotor offsets added as well (an imbalance: a constant moment on x, y or yaw).
-    pub rotor_offsets: Input4,
-}
-
-impl Default for Plant {
-    fn default() -> Self {
-        Self {
-            params: Params::nominal(),
-            rotor_bias: 0.0,
-            rotor_offsets: Input4::zeros(),
-        }
-    }
-}
+use quad_model::trajectory::PolylineTrajectory;
+use quad_model::{ix, Input4, Params, State12};
 
 /// Everything a flight recorded.
 #[derive(Clone, Debug, Default)]
@@ -66,25 +39,24 @@ pub struct FlightLog {
     pub fallbacks: u64,
 }
 
-/// Fly `duration_s` from `x0`; `reference(t)` is the reference at time t (the cascade sees the
-/// samples at t + k Ts for k = 0..=N when `preview`, otherwise only the current one).
+/// Fly `duration_s` from the plant's state; `reference(t)` is the reference at time t (the
+/// cascade sees the samples at t + k Ts for k = 0..=N when `preview`, otherwise only the
+/// current one). The plant sees the command of each step for one control period.
 pub fn fly(
     cascade: &mut Cascade,
-    plant: &Plant,
-    x0: State12,
+    plant: &mut Plant,
     duration_s: f64,
     preview: bool,
     reference: &dyn Fn(f64) -> RefPoint,
 ) -> FlightLog {
     let ts = cascade.config().ts_s;
     let n = cascade.config().horizon;
-    let sub = (ts / 1e-3).round().max(1.0) as usize;
+    let sub = (ts * RATE_HZ).round().max(1.0) as usize;
     let dt = ts / sub as f64;
     let steps = (duration_s / ts).round() as usize;
     let mut log = FlightLog::default();
     let mut refs = vec![reference(0.0); n + 1];
-    let mut x = x0;
-    cascade.reset(&x);
+    cascade.reset(plant.state());
     for k in 0..steps {
         let t = k as f64 * ts;
         if preview {
@@ -95,6 +67,7 @@ pub fn fly(
             refs.truncate(1);
             refs[0] = reference(t);
         }
+        let x = *plant.state();
         let out = cascade.step(t, &x, &refs);
         log.t_s.push(t);
         log.x.push(x);
@@ -104,18 +77,28 @@ pub fn fly(
         log.extra_mass_kg.push(out.extra_mass_kg);
         log.softened += u64::from(out.softened);
         log.fallbacks += u64::from(out.fallback);
-        let u = out.u.add_scalar(plant.rotor_bias) + plant.rotor_offsets;
+        // One plant step per integration step: the same input over the period, every sub-step
+        // logged.
         for j in 0..sub {
-            x = rk4_step(&plant.params, &x, &u, &Vector3::zeros(), dt);
+            plant.step(&out.u, dt);
+            let x = plant.state();
             log.fine.push((t + (j + 1) as f64 * dt, x.pos_enu_m()));
             log.max_tilt_rad = log.max_tilt_rad.max(x.tilt_rad());
-            let rp = x[quad_model::ix::ROLL]
-                .abs()
-                .max(x[quad_model::ix::PITCH].abs());
+            let rp = x[ix::ROLL].abs().max(x[ix::PITCH].abs());
             log.max_roll_pitch_rad = log.max_roll_pitch_rad.max(rp);
         }
     }
     log
+}
+
+/// The cascade's letters flight: a cascade built from `config` follows the letters' corner-speed
+/// path in the course's 40 s, climbing ([`letters_climbing`]), with preview, for `duration_s`.
+pub fn fly_letters(config: &CascadeConfig, plant: &mut Plant, duration_s: f64) -> FlightLog {
+    let mut cascade = Cascade::new(config).expect("a valid configuration");
+    let path = PolylineTrajectory::letters(COURSE_DURATION_S);
+    fly(&mut cascade, plant, duration_s, true, &|t| {
+        letters_climbing(&path, t)
+    })
 }
 
 /// The letters flight measured against the polyline and the altitude ramp.
@@ -125,7 +108,7 @@ pub struct PathMetrics {
     pub cross_rms_m: f64,
     /// Largest distance to the polyline, m.
     pub cross_max_m: f64,
-    /// Worst over corners of the distance from the corner to the nearest flown point, m.
+    /// Worst over corners of the distance from the corner to the flown path, m.
     pub corner_miss_m: f64,
     /// RMS of z minus the altitude reference, m.
     pub alt_rms_m: f64,
@@ -148,7 +131,8 @@ pub fn altitude_recovery(log: &FlightLog, z_ref: &dyn Fn(f64) -> f64, band_m: f6
     (drop, last_out)
 }
 
-/// Metrics of a flight along `corners` with altitude reference `z_ref(t)`.
+/// Metrics of a flight along `corners` with altitude reference `z_ref(t)`: cross-track and
+/// corner miss as the launcher's summary measures them ([`quad_model::path`]), at 1 kHz.
 pub fn path_metrics(
     log: &FlightLog,
     corners: &[(f64, f64)],
@@ -157,23 +141,22 @@ pub fn path_metrics(
     let mut sum2 = 0.0;
     let mut max: f64 = 0.0;
     let mut alt2 = 0.0;
-    let mut nearest = vec![f64::INFINITY; corners.len()];
     for (t, p) in &log.fine {
-        let d = distance_to_polyline((p[0], p[1]), corners);
+        let d = distance_to_polyline(*p, corners);
         sum2 += d * d;
         max = max.max(d);
         let e = p[2] - z_ref(*t);
         alt2 += e * e;
-        for (c, best) in corners.iter().zip(nearest.iter_mut()) {
-            let dc = ((p[0] - c.0).powi(2) + (p[1] - c.1).powi(2)).sqrt();
-            *best = best.min(dc);
-        }
     }
+    let flown: Vec<Vector3<f64>> = log.fine.iter().map(|(_, p)| *p).collect();
     let count = log.fine.len().max(1) as f64;
     PathMetrics {
         cross_rms_m: (sum2 / count).sqrt(),
         cross_max_m: max,
-        corner_miss_m: nearest.iter().copied().fold(0.0, f64::max),
+        corner_miss_m: corners
+            .iter()
+            .map(|c| miss_distance_m(*c, &flown))
+            .fold(0.0, f64::max),
         alt_rms_m: (alt2 / count).sqrt(),
         max_tilt_rad: log.max_tilt_rad,
     }
@@ -182,7 +165,7 @@ pub fn path_metrics(
 /// One subsystem MPC closing the loop on its own discrete linear model from `x0` towards the
 /// constant output reference `r`: the outputs and the inputs of each step.
 pub fn linear_response(
-    mpc: &mut super::subsystem::SubsystemMpc,
+    mpc: &mut SubsystemMpc,
     x0: &[f64],
     r: f64,
     steps: usize,
