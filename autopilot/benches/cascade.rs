@@ -6,6 +6,10 @@
 //!
 //! Run: `cargo bench -p autopilot --bench cascade`
 
+// Wall-clock timing is what this file measures (it times the solves); the flights themselves are
+// clock-free. `clippy.toml` forbids clocks elsewhere in the crate.
+#![allow(clippy::disallowed_methods, clippy::disallowed_types)]
+
 use autopilot::control::subsystem::{StepPath, SubsystemMpc};
 use autopilot::control::{Cascade, CascadeConfig, RefPoint};
 use criterion::{criterion_group, criterion_main, Criterion};

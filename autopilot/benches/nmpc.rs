@@ -4,6 +4,10 @@
 //! The states and reference horizons are those of a recorded NMPC flight of the letters, replayed
 //! in order, so every real-time iteration continues from the previous one as it does in flight.
 
+// Wall-clock timing is what this file measures (it times the solves); the flights themselves are
+// clock-free. `clippy.toml` forbids clocks elsewhere in the crate.
+#![allow(clippy::disallowed_methods, clippy::disallowed_types)]
+
 use autopilot::control::nmpc::{Disturbance, Nmpc, NmpcConfig};
 use autopilot::control::{Cascade, CascadeConfig, RefPoint};
 use criterion::{criterion_group, criterion_main, Criterion};

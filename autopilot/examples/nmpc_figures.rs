@@ -4,6 +4,10 @@
 //!
 //! `cargo run --release -p autopilot --example nmpc_figures [out_dir]` (default `docs/figures`).
 
+// Wall-clock timing is what this file measures (it reports the NMPC's solve times); the flights themselves are
+// clock-free. `clippy.toml` forbids clocks elsewhere in the crate.
+#![allow(clippy::disallowed_methods, clippy::disallowed_types)]
+
 use autopilot::control::nmpc::{ControllerKind, Disturbance, DisturbanceObserver, Nmpc, Switcher};
 use autopilot::control::{Cascade, CascadeConfig, RefPoint};
 use nalgebra::Vector2;

@@ -13,6 +13,9 @@
 
 pub mod control;
 pub mod core;
+// The shell owns the wall clock (timers, SYSTEM_TIME, solve timing); `clippy.toml` forbids
+// clocks and unseeded randomness everywhere else in the crate.
+#[allow(clippy::disallowed_methods, clippy::disallowed_types)]
 pub mod io;
 pub mod params;
 

@@ -3,6 +3,10 @@
 //!
 //! `cargo run --release -p sitl-plant --example lockstep_rate -- [SIM_SECONDS]`
 
+// Periods per wall-clock second is what this example measures; `clippy.toml` forbids clocks in the
+// crate's pure core.
+#![allow(clippy::disallowed_methods)]
+
 use clap::Parser;
 use mavlink::dialects::common::{MavMessage, HEARTBEAT_DATA, HIL_ACTUATOR_CONTROLS_DATA};
 use mavlink::{MavHeader, MavlinkReader};

@@ -22,6 +22,9 @@ pub mod disturbance;
 pub mod link;
 pub mod noise;
 pub mod plant;
+// The shell paces real-time runs and notices a silent autopilot by the wall clock; `clippy.toml`
+// forbids clocks and unseeded randomness everywhere else in the crate.
+#[allow(clippy::disallowed_methods)]
 mod server;
 pub mod sim;
 pub mod sim_control;
