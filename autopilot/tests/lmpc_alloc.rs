@@ -6,10 +6,10 @@
 //! allocation per solver call. So: zero allocations on steps where every axis took the
 //! shortcut, and at most one per QP actually solved otherwise.
 
-use autopilot::control::{Cascade, CascadeConfig, RefPoint, StepPath};
-use nalgebra::Vector3;
+use autopilot::control::{Cascade, CascadeConfig, StepPath};
 use quad_model::trajectory::PolylineTrajectory;
-use quad_model::{rk4_step, Params, State12};
+use sim_flights::nmpc::fly;
+use sim_flights::nominal_plant;
 use sim_flights::reference::letters_climbing;
 mod alloc_counter;
 
@@ -21,26 +21,15 @@ fn cascade_step_does_not_allocate_on_the_shortcut_or_the_qp_path() {
     let config = CascadeConfig::offline();
     let mut cascade = Cascade::new(&config).unwrap();
     let path = PolylineTrajectory::letters(40.0);
-    let p = Params::nominal();
-    let n = config.horizon;
-    let ts = config.ts_s;
-    let mut refs = vec![
-        RefPoint {
-            pos_enu_m: Vector3::zeros(),
-            yaw_rad: 0.0
-        };
-        n + 1
-    ];
-    let mut x = State12::zeros();
-    cascade.reset(&x);
+    let mut plant = nominal_plant();
+    cascade.reset(plant.state());
     let (mut qp_steps, mut shortcut_steps, mut shortcut_only_steps) = (0, 0, 0);
     let mut allocating_steps = Vec::new();
-    for k in 0..400 {
-        let t = k as f64 * ts;
-        for (j, r) in refs.iter_mut().enumerate() {
-            *r = letters_climbing(&path, t + j as f64 * ts);
-        }
-        let (out, count) = alloc_counter::count(|| cascade.step(t, &x, &refs));
+    let reference = |t: f64| letters_climbing(&path, t);
+    let (ts, n) = (config.ts_s, config.horizon);
+    let mut k = 0;
+    fly(&mut plant, ts, n, 400, reference, |t, x, refs| {
+        let (out, count) = alloc_counter::count(|| cascade.step(t, x, refs));
         let diag = cascade.diagnostics();
         for path in diag.path.iter().flatten() {
             match path {
@@ -61,10 +50,9 @@ fn cascade_step_does_not_allocate_on_the_shortcut_or_the_qp_path() {
         if solves == 0 {
             shortcut_only_steps += 1;
         }
-        for _ in 0..100 {
-            x = rk4_step(&p, &x, &out.u, &Vector3::zeros(), ts / 100.0);
-        }
-    }
+        k += 1;
+        out.u
+    });
     assert!(
         qp_steps > 50 && shortcut_steps > 50 && shortcut_only_steps > 20,
         "both paths exercised: {qp_steps} QP, {shortcut_steps} shortcut, {shortcut_only_steps} steps without a solve"

@@ -8,10 +8,10 @@
 //! allocation per solver call. So: zero allocations on steps where every axis took the
 //! shortcut, and at most one per QP actually solved otherwise.
 
-use autopilot::control::{Cascade, CascadeConfig, RefPoint, StepPath};
-use nalgebra::Vector3;
+use autopilot::control::{Cascade, CascadeConfig, StepPath};
 use quad_model::trajectory::PolylineTrajectory;
-use quad_model::{rk4_step, Params, State12};
+use sim_flights::nmpc::fly;
+use sim_flights::nominal_plant;
 use sim_flights::reference::letters_climbing;
 mod alloc_counter;
 
@@ -24,26 +24,15 @@ fn cascade_step_with_every_qp_on_clarabel_does_not_allocate() {
     let mut cascade = Cascade::new(&config).unwrap();
     cascade.set_shortcut(false);
     let path = PolylineTrajectory::letters(40.0);
-    let p = Params::nominal();
-    let n = config.horizon;
-    let ts = config.ts_s;
-    let mut refs = vec![
-        RefPoint {
-            pos_enu_m: Vector3::zeros(),
-            yaw_rad: 0.0
-        };
-        n + 1
-    ];
-    let mut x = State12::zeros();
-    cascade.reset(&x);
+    let mut plant = nominal_plant();
+    cascade.reset(plant.state());
     let mut solves = 0;
     let mut allocating_steps = Vec::new();
-    for k in 0..100 {
-        let t = k as f64 * ts;
-        for (j, r) in refs.iter_mut().enumerate() {
-            *r = letters_climbing(&path, t + j as f64 * ts);
-        }
-        let (out, count) = alloc_counter::count(|| cascade.step(t, &x, &refs));
+    let reference = |t: f64| letters_climbing(&path, t);
+    let (ts, n) = (config.ts_s, config.horizon);
+    let mut k = 0;
+    fly(&mut plant, ts, n, 100, reference, |t, x, refs| {
+        let (out, count) = alloc_counter::count(|| cascade.step(t, x, refs));
         let diag = cascade.diagnostics();
         let step_solves = diag
             .path
@@ -56,10 +45,9 @@ fn cascade_step_with_every_qp_on_clarabel_does_not_allocate() {
         if count > step_solves {
             allocating_steps.push((k, count, step_solves));
         }
-        for _ in 0..100 {
-            x = rk4_step(&p, &x, &out.u, &Vector3::zeros(), ts / 100.0);
-        }
-    }
+        k += 1;
+        out.u
+    });
     assert_eq!(solves, 400, "every axis solved its QP on every step");
     assert_eq!(cascade.diagnostics().active_set_count, 0);
     assert!(
