@@ -1,12 +1,12 @@
 //! A time-parametrised polyline: the letters path flown as a trajectory (for the in-process
-//! flights, figures and benches; the mission-to-path module of the autopilot is separate).
+//! flights, figures and benches; the autopilot's mission-to-path planner is separate).
 //!
 //! Each segment is flown with a symmetric accelerate / decelerate profile between corner speeds.
 //! The corner speed shrinks with the turn angle (`κ cos(θ/2)`: zero for a reversal, full on a
 //! straight continuation) so the corner can be turned with little rounding, and the acceleration
 //! is the smallest that fits the whole path into the given duration (found by bisection).
 
-use quad_model::letters::CORNERS_M;
+use crate::letters::CORNERS_M;
 
 /// A polyline with its speed profile.
 #[derive(Clone, Debug)]
@@ -141,23 +141,10 @@ fn norm(v: (f64, f64)) -> f64 {
     (v.0 * v.0 + v.1 * v.1).sqrt()
 }
 
-/// Distance from `p` to the polyline.
-pub fn distance_to_polyline(p: (f64, f64), corners: &[(f64, f64)]) -> f64 {
-    corners
-        .windows(2)
-        .map(|w| {
-            let (a, b) = (w[0], w[1]);
-            let d = (b.0 - a.0, b.1 - a.1);
-            let len2 = d.0 * d.0 + d.1 * d.1;
-            let t = (((p.0 - a.0) * d.0 + (p.1 - a.1) * d.1) / len2).clamp(0.0, 1.0);
-            norm((p.0 - a.0 - t * d.0, p.1 - a.1 - t * d.1))
-        })
-        .fold(f64::INFINITY, f64::min)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::path::distance_to_polyline;
 
     #[test]
     fn letters_take_the_given_time_and_pass_every_corner() {
