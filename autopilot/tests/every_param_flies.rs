@@ -180,7 +180,6 @@ fn every_parameter_at_its_bounds_and_random_combinations_flies() {
 /// parameters (a warning, a PARAM_VALUE for each), never a crash loop: found by searching the
 /// random cases for one that fails to build.
 #[test]
-#[ignore = "a failing build of the all-zero weights takes minutes; run with --ignored"]
 fn unbuildable_saved_set_starts_with_the_defaults_of_its_controller_parameters() {
     // Zero weights everywhere give the LQR nothing to stabilise: no terminal set.
     let zero: Vec<(usize, f64)> = (0..DEFS.len())
@@ -188,11 +187,10 @@ fn unbuildable_saved_set_starts_with_the_defaults_of_its_controller_parameters()
         .map(|i| (i, 0.0))
         .collect();
     let p = with(&zero);
+    // Refused at once (an LQR closed loop with eigenvalues at 1 has no terminal set), not after
+    // minutes of pre-set iterations.
     let built = autopilot::core::controller::Controller::new(&controller::config_from(&p));
-    if built.is_ok() {
-        // Nothing in range fails to build: the fallback path is covered by the unit tests.
-        return;
-    }
+    assert!(built.is_err(), "all-zero state weights built a controller");
     let mut v = Vehicle::new(p, common::ORIGIN);
     v.on_state(VehicleTime::ZERO, quad_model::State12::zeros());
     assert!(v.prearm().armable(), "{:?}", v.prearm().check());

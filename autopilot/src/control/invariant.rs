@@ -17,6 +17,10 @@ pub enum InvariantError {
     /// The constraint set is empty or unbounded in a direction the closed loop never sees.
     #[error("terminal set is empty")]
     Empty,
+    /// The closed loop is not asymptotically stable (e.g. all-zero state weights give the LQR
+    /// nothing to stabilise): the pre-set iteration would run to its cap without converging.
+    #[error("the LQR closed loop is not stable (spectral radius {0:.6}): no terminal set")]
+    NotStable(f64),
 }
 
 /// The MPI set and how it was found.
@@ -31,12 +35,27 @@ pub struct InvariantSet {
 /// Tolerance for "implied by the current set" in the LPs.
 const REDUNDANCY_TOL: f64 = 1e-9;
 
+/// How far inside the unit circle the closed loop's eigenvalues must be (the tuned subsystems'
+/// spectral radii are about 0.9 to 0.99 at Ts = 0.1 s).
+const STABILITY_MARGIN: f64 = 1e-9;
+
 /// Compute the MPI set of `x+ = a_cl x` inside `constraints` (already in x coordinates).
 pub fn maximal_invariant_set(
     a_cl: &DMatrix<f64>,
     constraints: &Polytope,
     max_iterations: usize,
 ) -> Result<InvariantSet, InvariantError> {
+    // A closed loop with an eigenvalue on or outside the unit circle has no bounded MPI set the
+    // iteration can find: refuse it at once instead of spending the whole cap (minutes for the
+    // x / y subsystems) on it.
+    let rho = a_cl
+        .complex_eigenvalues()
+        .iter()
+        .map(|l| l.norm())
+        .fold(0.0, f64::max);
+    if rho.is_nan() || rho >= 1.0 - STABILITY_MARGIN {
+        return Err(InvariantError::NotStable(rho));
+    }
     let base = constraints.remove_redundant(REDUNDANCY_TOL);
     if base.n_rows() == 0 {
         return Err(InvariantError::Empty);
@@ -175,5 +194,19 @@ mod tests {
         let cons = Polytope::from_bounds(2, &[(0, -1.0, 1.0), (1, -1.0, 2.0)]);
         let err = maximal_invariant_set(&a, &cons, 3).unwrap_err();
         assert_eq!(err, InvariantError::NotConverged(3));
+    }
+
+    #[test]
+    fn an_unstable_or_marginal_closed_loop_is_refused_at_once() {
+        let cons = Polytope::from_bounds(2, &[(0, -1.0, 1.0), (1, -1.0, 2.0)]);
+        // A double integrator without feedback (what all-zero LQR weights leave): eigenvalues 1.
+        let a = DMatrix::from_row_slice(2, 2, &[1.0, 0.1, 0.0, 1.0]);
+        let err = maximal_invariant_set(&a, &cons, 10_000).unwrap_err();
+        assert_eq!(err, InvariantError::NotStable(1.0));
+        let unstable = DMatrix::from_row_slice(2, 2, &[1.2, 0.0, 0.0, 0.5]);
+        assert!(matches!(
+            maximal_invariant_set(&unstable, &cons, 10_000),
+            Err(InvariantError::NotStable(r)) if (r - 1.2).abs() < 1e-12
+        ));
     }
 }

@@ -108,6 +108,15 @@ impl CascadeConfig {
             if self.r[i].is_nan() || self.r[i] <= 0.0 {
                 return bad("r must be positive");
             }
+            // The last state is the integrating one (position, or yaw): unweighted, the LQR
+            // leaves it an eigenvalue at 1, and a terminal controller that does not stabilise
+            // gives no terminal set (the MPC's stability argument rests on both).
+            if !self.q_diag[i].last().is_some_and(|&w| w > 0.0) {
+                return bad(
+                    "the weight on each subsystem's position (yaw for yaw) must be positive: \
+                     unweighted, the LQR terminal controller does not stabilise it",
+                );
+            }
             let (lo, hi) = axis.input_box();
             let m = self.terminal_input_margin[i];
             if !(m >= 0.0 && lo + m < 0.0 && hi - m > 0.0) {

@@ -256,6 +256,19 @@ mod tests {
         )
         .unwrap();
         assert!(matches!(&out[..], [Out::Text(..)]));
+        // In range, but the controller could not be built from it: refused at once, with why.
+        for name in ["MPC_QX_POS", "MPC_QY_POS", "MPC_QZ_POS", "MPC_QYAW_ANG"] {
+            let out = on_message(
+                &mut t,
+                false,
+                &set(name, 0.0, MavParamType::MAV_PARAM_TYPE_REAL32),
+            )
+            .unwrap();
+            assert_eq!(reply_value(&out).1, 1000.0, "{name}");
+            assert!(out
+                .iter()
+                .any(|o| matches!(o, Out::Text(n) if n.text.contains("does not stabilise"))));
+        }
     }
 
     #[test]
