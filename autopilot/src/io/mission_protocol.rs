@@ -148,7 +148,6 @@ enum Xfer {
     },
     Download {
         peer: Peer,
-        mission_type: MavMissionType,
         last_rx: WallTime,
     },
 }
@@ -408,11 +407,7 @@ impl MissionProtocol {
             }),
         ));
         if n > 0 && !matches!(self.xfer, Xfer::Upload { .. }) {
-            self.xfer = Xfer::Download {
-                peer,
-                mission_type: m.mission_type,
-                last_rx: now,
-            };
+            self.xfer = Xfer::Download { peer, last_rx: now };
         }
     }
 
@@ -701,12 +696,7 @@ impl MissionProtocol {
                     }
                 }
             }
-            Xfer::Download {
-                last_rx,
-                mission_type,
-                ..
-            } => {
-                let _ = mission_type;
+            Xfer::Download { last_rx, .. } => {
                 if now.since(*last_rx) > DOWNLOAD_IDLE_S {
                     self.xfer = Xfer::Idle;
                 }
