@@ -114,7 +114,15 @@ def test_signing_set_up_enforced_persisted_and_disabled(sim):
         mavsdk_port = ("127.0.0.1", local_port(sim, "mavsdk"))
 
         def signed(name: str, v: float) -> bytes:
-            return link.mav.param_set_encode(link.target_system, 1, name.encode(), v, 9).pack(link.mav)
+            # A second physical link is a second signing stream (MAVLink's link_id): with the
+            # same link_id, a request read back on the GCS socket with a later timestamp could be
+            # handled first and make this frame look replayed.
+            link_id = link.mav.signing.link_id
+            link.mav.signing.link_id = (link_id + 1) % 256
+            try:
+                return link.mav.param_set_encode(link.target_system, 1, name.encode(), v, 9).pack(link.mav)
+            finally:
+                link.mav.signing.link_id = link_id
 
         def shows(name: str, v: float) -> bool:  # bounded read-back: no ordering across sockets
             return any(abs(link.param_get(name).value - v) < 1e-6 for _ in range(20))
