@@ -296,10 +296,13 @@ async fn a_flood_of_weight_changes_costs_a_few_rebuilds() {
         "{n} changes: {started} builds started, threads {before:?} before, at most {most_threads}"
     );
     // Changes that arrive while a build runs are coalesced into the next one, so the count is
-    // about the flood's wall duration over one build's (3 here on an idle machine, 9 seen with
-    // four other builds on the same two cores): far fewer than the changes, never one each.
+    // about the flood's wall duration over one build's: 3 on an idle machine, 9 with four other
+    // builds on the same two cores, 22 at load average 13 beside another test process (each
+    // accepted change is persisted before its echo, and that slows the flood more than the build).
+    // One build per 20 changes at most: far fewer than the changes, never one each; that at
+    // most one build is ever in flight is the thread bound below.
     assert!(
-        (1..=n / 50).contains(&started),
+        (1..=n / 20).contains(&started),
         "{started} builds for {n} changes: {texts:?}"
     );
     if let Some(b) = before {
