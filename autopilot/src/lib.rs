@@ -18,6 +18,7 @@ pub mod core;
 #[allow(clippy::disallowed_methods, clippy::disallowed_types)]
 pub mod io;
 pub mod params;
+pub mod ulog;
 
 use std::future::Future;
 use std::net::SocketAddr;
@@ -76,6 +77,10 @@ pub struct Args {
     /// Altitude of the local origin, m AMSL.
     #[arg(long, default_value_t = 400.0)]
     pub origin_alt: f64,
+    /// Flight logs (ULog, `YYYY-MM-DD/HH_MM_SS.ulg`), as PX4 SITL: `log/` in the working
+    /// directory. SDLOG_MODE says when one is written (-1: never).
+    #[arg(long, default_value = "log")]
+    pub log_dir: PathBuf,
 }
 
 fn parse_param(s: &str) -> Result<(String, f64), String> {
@@ -127,6 +132,7 @@ impl Args {
                 lon_deg: self.origin_lon,
                 alt_amsl_m: self.origin_alt,
             },
+            log_dir: Some(self.log_dir.clone()),
         }
     }
 }

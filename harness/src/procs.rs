@@ -269,6 +269,11 @@ impl Sitl {
             "--params-file".into(),
             params_file.display().to_string(),
         ];
+        // Flight logs in a temp folder, not in the test's working directory.
+        if !opts.autopilot_args.iter().any(|a| a == "--log-dir") {
+            let logs = temp_path("log");
+            aargs.extend(["--log-dir".into(), logs.display().to_string()]);
+        }
         aargs.extend(opts.autopilot_args.iter().cloned());
         let mut autopilot =
             opts.autopilot

@@ -17,6 +17,7 @@ pub fn capabilities() -> MavProtocolCapability {
         | C::MAV_PROTOCOL_CAPABILITY_MAVLINK2
         | C::MAV_PROTOCOL_CAPABILITY_MISSION_FENCE
         | C::MAV_PROTOCOL_CAPABILITY_MISSION_RALLY
+        | C::MAV_PROTOCOL_CAPABILITY_FTP
 }
 
 /// The message for system `sysid` (its uid: "MPCS" and the system id).
@@ -54,7 +55,8 @@ mod tests {
         assert!(a
             .capabilities
             .contains(MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_MISSION_INT));
-        assert!(!a
+        // MAVLink FTP (read-only, the logs): io/ftp.
+        assert!(a
             .capabilities
             .contains(MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_FTP));
         assert_eq!(&a.flight_custom_version, b"mpcsitl\0");

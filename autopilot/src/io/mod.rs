@@ -11,7 +11,9 @@
 //!   [`signing_key_file`] keeps the key.
 //! - [`command`], [`mission_protocol`], [`param_protocol`], [`offboard`] (wire parsing in
 //!   [`offboard_parse`]): the microservices (pure).
-//! - [`set_mode`], [`ping`], [`ftp`] (a NAK), [`autopilot_version`], [`setup_signing`]: the
+//! - [`log_protocol`] (LOG_*), [`ftp`] (MAVLink FTP, read-only): the flight logs served;
+//!   [`flight_log`]: the logger (ULog per flight, written off the control path).
+//! - [`set_mode`], [`ping`], [`autopilot_version`], [`setup_signing`]: the
 //!   single-message handlers (pure: message in, reply out).
 //! - [`telemetry`]: one file per stream, the per-link rate table and the telemetry clock.
 //! - [`statustext`]: a core notice as STATUSTEXT frames.
@@ -21,8 +23,10 @@
 
 pub mod autopilot_version;
 pub mod command;
+pub mod flight_log;
 pub mod ftp;
 pub mod gcs_link;
+pub mod log_protocol;
 pub mod mission_protocol;
 pub mod offboard;
 pub mod offboard_parse;

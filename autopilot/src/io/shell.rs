@@ -6,7 +6,10 @@
 //! heartbeats and stream rates run on the faster of the two ([`TelemetryClock`]).
 
 use super::command::{self, Cmd};
+use super::flight_log::FlightLog;
+use super::ftp::FtpServer;
 use super::gcs_link::{self, GcsLink, Takeover};
+use super::log_protocol::{self, LogProtocol};
 use super::mission_protocol::{self, MissionProtocol, Peer};
 use super::offboard::{self, Offboard};
 use super::plant_link;
@@ -17,7 +20,7 @@ use super::telemetry::clock::TelemetryClock;
 use super::telemetry::{self, heartbeat, Snapshot, STREAMS};
 use super::text_budget::{TextBudget, Verdict as TextVerdict};
 use super::wire::{self, Encoder, Identity, Inbound, Signer, Unparsed};
-use super::{ftp, param_protocol, ping, set_mode, setup_signing};
+use super::{param_protocol, ping, set_mode, setup_signing};
 use super::{signing_key_file, statustext};
 use crate::core::battery::Battery;
 use crate::core::notice::{Notice, Severity};
@@ -60,6 +63,9 @@ struct Shell {
     telemetry_clock: TelemetryClock,
     last_hb_state: Option<(bool, u32)>,
     text_budget: TextBudget,
+    flight_log: FlightLog,
+    log_protocol: LogProtocol,
+    ftp: FtpServer,
 }
 
 /// Run until `shutdown` resolves.
@@ -77,6 +83,7 @@ pub async fn run(cfg: Config, shutdown: impl Future<Output = ()>) -> Result<(), 
         None => (None, 0),
     };
     let battery = Battery::new(params.config().battery.capacity_mah);
+    let flight_log = FlightLog::new(cfg.log_dir.clone(), id.sysid);
     // Build the controllers before binding: "listening" means ready to fly.
     let v = Vehicle::new(params, cfg.origin);
     let plant = bind("plant", cfg.plant_bind).await?;
@@ -107,11 +114,17 @@ pub async fn run(cfg: Config, shutdown: impl Future<Output = ()>) -> Result<(), 
         gcs_lost_reported: false,
         last_hb_state: None,
         text_budget: TextBudget::default(),
+        flight_log,
+        log_protocol: LogProtocol::default(),
+        ftp: FtpServer::default(),
     };
     sh.sync_signing_clock();
     sh.update_signers();
     sh.event_loop(shutdown).await;
     sh.park_plant();
+    for n in sh.flight_log.stop() {
+        tracing::warn!("{}", n.text);
+    }
     Ok(())
 }
 
@@ -238,6 +251,7 @@ impl Shell {
 
     fn text(&mut self, n: Notice) {
         tracing::info!(severity = ?n.severity, "{}", n.text);
+        self.flight_log.on_text((self.v.now_s() * 1e6) as u64, &n);
         let multi_id = self.t0.elapsed().as_millis() as u16;
         for m in statustext::encode(&n, multi_id) {
             self.broadcast(&m);
@@ -369,6 +383,7 @@ impl Shell {
         let f = self.plant_enc.encode(&msg);
         let _ = self.plant.try_send_to(&f, self.plant_addr);
         self.lockstep.answered(s.time_usec, f, now);
+        self.record();
         let tel = self.telemetry_clock.advance(now, Some(s.time()));
         self.publish(tel);
         self.flush_notes();
@@ -490,7 +505,13 @@ impl Shell {
                 }
             }
             MavMessage::REQUEST_DATA_STREAM(m) => self.links[link].rates.request_data_stream(m),
-            MavMessage::FILE_TRANSFER_PROTOCOL(f) => self.links[link].send(&ftp::nak(f, to)),
+            MavMessage::FILE_TRANSFER_PROTOCOL(f) => {
+                self.flight_log.flush();
+                let dir = self.flight_log.dir();
+                for (p, m) in self.ftp.on_request(peer, f, self.id.sysid, dir) {
+                    self.links[p.link].send(&m);
+                }
+            }
             MavMessage::PING(p) => {
                 if let Some(r) = ping::reply(p, to) {
                     self.links[link].send(&r);
@@ -500,9 +521,16 @@ impl Shell {
         }
     }
 
-    /// The parameter and mission microservices.
+    /// The parameter, mission and log microservices.
     fn on_protocol_message(&mut self, peer: Peer, msg: &MavMessage, now: WallTime) {
         let armed = self.v.armed();
+        if log_protocol::handles(msg) {
+            // A listing sees what was logged so far.
+            self.flight_log.flush();
+            let (dir, current) = (self.flight_log.dir(), self.flight_log.current());
+            let outs = self.log_protocol.on_message(peer, msg, dir, current);
+            return self.log_out(outs.unwrap_or_default());
+        }
         if let Some(outs) = param_protocol::on_message(&mut self.v.params, armed, msg) {
             return self.param_out(peer.link, outs);
         }
@@ -567,6 +595,25 @@ impl Shell {
                 param_protocol::Out::Text(n) => self.reply_text(n),
                 param_protocol::Out::Changed => self.save_params(),
             }
+        }
+    }
+
+    fn log_out(&mut self, outs: Vec<log_protocol::Out>) {
+        for o in outs {
+            match o {
+                log_protocol::Out::Send(p, m) => self.links[p.link].send(&m),
+                log_protocol::Out::Text(n) => self.reply_text(n),
+            }
+        }
+    }
+
+    /// The flight log: start / stop / sample after each new state (vehicle time inside; the
+    /// host's clock names a new file only).
+    fn record(&mut self) {
+        let snap = self.snapshot();
+        let unix_s = snap.unix_time_usec.unwrap_or(0) / 1_000_000;
+        for n in self.flight_log.on_state(&snap, &self.v.params, unix_s) {
+            self.text(n);
         }
     }
 
@@ -672,6 +719,12 @@ impl Shell {
         // Mission protocol timeouts.
         let outs = self.mission.on_tick(now);
         self.mission_out(outs);
+        // Log downloads and FTP bursts, paced on the wall tick.
+        let outs = self.log_protocol.pump(log_protocol::BURST);
+        self.log_out(outs);
+        for (p, m) in self.ftp.pump(super::ftp::BURST_PACKETS) {
+            self.links[p.link].send(&m);
+        }
         self.send_streams(now);
         self.flush_notes();
     }

@@ -30,6 +30,8 @@ pub struct Config {
     pub overrides: Vec<(String, f64)>,
     /// Local origin until the plant tells us its own.
     pub origin: GeoPoint,
+    /// The flight log folder (`None`: no logs).
+    pub log_dir: Option<PathBuf>,
 }
 
 /// Errors that stop the autopilot.

@@ -33,6 +33,8 @@ pub struct Config {
     pub failsafe: FailsafeConfig,
     /// The simulated battery.
     pub battery: BatteryConfig,
+    /// The flight log.
+    pub logger: LoggerConfig,
 }
 
 /// The position controller.
@@ -80,6 +82,35 @@ pub struct FailsafeConfig {
 pub struct BatteryConfig {
     /// `BAT_CAPACITY`, mAh.
     pub capacity_mah: f64,
+}
+
+/// The flight log (PX4's logger).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LoggerConfig {
+    /// `SDLOG_MODE`: when a log is written.
+    pub mode: LogMode,
+}
+
+/// `SDLOG_MODE`, PX4's values.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LogMode {
+    /// -1: no logging.
+    Disabled,
+    /// 0: from arming to disarming (PX4's default).
+    ArmToDisarm,
+    /// 1: from boot until the first disarm, then from arming to disarming.
+    BootToDisarm,
+    /// 2: from boot until shutdown.
+    BootToShutdown,
+}
+
+fn log_mode(v: i64) -> LogMode {
+    match v {
+        -1 => LogMode::Disabled,
+        1 => LogMode::BootToDisarm,
+        2 => LogMode::BootToShutdown,
+        _ => LogMode::ArmToDisarm,
+    }
 }
 
 impl Config {
@@ -187,6 +218,9 @@ fn build(r: &mut Reader) -> Config {
         },
         battery: BatteryConfig {
             capacity_mah: read!(r, "BAT_CAPACITY"),
+        },
+        logger: LoggerConfig {
+            mode: log_mode(read!(r, "SDLOG_MODE") as i64),
         },
     }
 }

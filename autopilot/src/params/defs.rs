@@ -67,4 +67,7 @@ pub const DEFS: &[ParamDef] = &[
     ParamDef { name: "GF_MAX_VER_DIST", kind: Real, default: 0.0, min: 0.0, max: 10000.0, unit: "m", mutability: Runtime,
         doc: "Largest height above home before a geofence breach; 0 = off" },
     ParamDef { name: "BAT_CAPACITY", kind: Real, default: 10000.0, min: 100.0, max: 100000.0, unit: "mAh", mutability: Runtime, doc: "Simulated battery capacity" },
+    // Flight logs (issue 13, logs helper): PX4's logger parameter, PX4's values and default.
+    ParamDef { name: "SDLOG_MODE", kind: Int, default: 0.0, min: -1.0, max: 2.0, unit: "", mutability: Runtime,
+        doc: "When the ULog flight log is written (PX4 values): -1 never, 0 from arming to disarming, 1 from boot until the first disarm, 2 from boot until shutdown" },
 ];

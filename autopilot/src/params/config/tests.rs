@@ -53,6 +53,9 @@ fn the_default_table_is_what_the_code_used_before() {
         battery: BatteryConfig {
             capacity_mah: 10000.0,
         },
+        logger: LoggerConfig {
+            mode: LogMode::ArmToDisarm,
+        },
     };
     assert_eq!(c, want);
     assert_eq!(c.controller.switcher.cascade, CascadeConfig::offline());
