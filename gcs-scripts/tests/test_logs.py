@@ -53,6 +53,7 @@ def test_a_flight_log_downloaded_with_mavsdk_is_the_flight(sim, tmp_path):
             assert len(files.entries) == 1 and files.entries[0].name.endswith(".ulg")
             remote = f"/log/{day}/{files.entries[0].name}"
             for burst, folder in ((True, "burst"), (False, "plain")):
+                (tmp_path / folder).mkdir()  # mavsdk's burst download does not create it
                 async for _ in ftp.download(remote, str(tmp_path / folder), burst):
                     pass
             same = await ftp.are_files_identical(str(tmp_path / "by-log-protocol.ulg"), remote)
@@ -150,8 +151,14 @@ def test_log_protocol_and_ftp_refuse_bad_requests_as_px4(make_sim):
     sim = make_sim(realtime=True, speed=2.0, autopilot_args=["--param", "COM_DISARM_LAND=60"])
     link = Link(sim.gcs_url)
     link.wait_heartbeat(30.0)
-    # Two logs: arm and disarm on the ground, then arm again (this one is being written).
-    for arm in (True, False, True):
+    # Pre-arm checks pass once the estimate and home are there.
+    for _ in range(40):
+        if link.arm(True) == mav.MAV_RESULT_ACCEPTED:
+            break
+        link.spin(0.5)
+    # Two logs: this one disarmed on the ground, then a second one being written.
+    link.spin(1.0)
+    for arm in (False, True):
         assert link.arm(arm) == mav.MAV_RESULT_ACCEPTED
         link.spin(1.0)
     logs = sorted((sim.workdir / "log").glob("*/*.ulg"))
@@ -188,10 +195,10 @@ def test_log_protocol_and_ftp_refuse_bad_requests_as_px4(make_sim):
     assert ftp.send(OP_OPEN, path, seq=ftp.seq) == reply
     assert ftp.send(OP_TERMINATE) == (ACK, b"")
     assert ftp.send(OP_TERMINATE) == (NAK, bytes([INVALID_SESSION]))
-    # Paths never leave the log folder (the parameter file is right beside it), a list past
-    # its end is EOF, and writes are not implemented.
-    assert (sim.workdir / sim.params_file.name).exists()
-    for bad in (f"/log/../{sim.params_file.name}", "/log/../../etc/passwd", "/etc/passwd"):
+    # Paths never leave the log folder (the truth log is right beside it), a list past its
+    # end is EOF, and writes are not implemented.
+    assert sim.truth_log.parent == sim.workdir and sim.truth_log.exists()
+    for bad in (f"/log/../{sim.truth_log.name}", "/log/../../etc/passwd", "/etc/passwd"):
         assert ftp.send(OP_OPEN, bad.encode()) == (NAK, bytes([NOT_FOUND])), bad
         assert ftp.send(OP_LIST, bad.encode()) == (NAK, bytes([NOT_FOUND])), bad
     assert ftp.send(OP_LIST, f"/log/{day}".encode(), offset=50) == (NAK, bytes([EOF]))
