@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import asyncio
 import struct
+import time
 from pathlib import Path
 
 from mavsdk.asyncio.plugins.ftp import FtpAsync
@@ -43,8 +44,10 @@ def test_a_flight_log_downloaded_with_mavsdk_is_the_flight(sim, tmp_path):
             logs = LogFilesAsync(t.system)
             entries = await logs.get_entries()
             assert len(entries) == 1, f"one flight, one log: {entries}"
+            w0 = time.monotonic()
             async for _ in logs.download_log_file(entries[0], str(tmp_path / "by-log-protocol.ulg")):
                 pass
+            print(f"log protocol: {entries[0].size_bytes} bytes in {time.monotonic() - w0:.2f} s wall")
             ftp = FtpAsync(t.system)
             days = await ftp.list_directory("/fs/microsd/log")
             assert [e.name for e in days.entries] == [d.name for d in (sim.workdir / "log").iterdir()]
@@ -54,8 +57,10 @@ def test_a_flight_log_downloaded_with_mavsdk_is_the_flight(sim, tmp_path):
             remote = f"/log/{day}/{files.entries[0].name}"
             for burst, folder in ((True, "burst"), (False, "plain")):
                 (tmp_path / folder).mkdir()  # mavsdk's burst download does not create it
+                w0 = time.monotonic()
                 async for _ in ftp.download(remote, str(tmp_path / folder), burst):
                     pass
+                print(f"FTP {folder}: {time.monotonic() - w0:.2f} s wall")
             same = await ftp.are_files_identical(str(tmp_path / "by-log-protocol.ulg"), remote)
             return entries[0], files.entries[0].name, same
 
