@@ -95,7 +95,7 @@ def test_a_flight_log_downloaded_with_mavsdk_is_the_flight(sim, tmp_path):
     assert t_log[0] <= truth["t_s"][air[0]] and t_log[1] >= truth["t_s"][air[-1]]
     # STATUSTEXTs as logged messages; the rotor commands the plant got.
     texts = [m.message for m in ulog.logged_messages]
-    assert any(t.startswith("logging to") for t in texts), texts
+    assert "logging started" in texts, texts
     motors = ulog.get_dataset("actuator_motors").data
     assert max(motors["control[0]"]) > 0.3
     for topic in ("vehicle_attitude", "vehicle_local_position_setpoint", "mpc_status", "battery_status"):
@@ -219,3 +219,21 @@ def test_log_protocol_and_ftp_refuse_bad_requests_as_px4(make_sim):
     link.close()
     sim.stop()
     assert ULog(str(left[0])).get_dataset("vehicle_status").data["arming_state"][-1] == DISARMED
+
+
+def test_a_log_folder_that_cannot_be_written_is_a_warning_not_a_failure(make_sim, tmp_path):
+    """--log-dir under a plain file: arming warns once, the vehicle still flies its takeoff."""
+    blocker = tmp_path / "not-a-folder"
+    blocker.write_text("x")
+    sim = make_sim(realtime=True, speed=2.0, autopilot_args=["--log-dir", str(blocker / "log")])
+    link = Link(sim.gcs_url)
+    link.wait_heartbeat(30.0)
+    for _ in range(40):
+        if link.arm(True) == mav.MAV_RESULT_ACCEPTED:
+            break
+        link.spin(0.5)
+    assert link.takeoff(2.0) == mav.MAV_RESULT_ACCEPTED
+    link.wait("1.5 m up", lambda m: m.relative_alt > 1500, 30.0, types=["GLOBAL_POSITION_INT"])
+    warnings = [t for _, sev, t in link.statustexts if t.startswith("log: cannot create")]
+    assert len(warnings) == 1, link.statustexts
+    link.close()

@@ -90,10 +90,9 @@ impl FlightLog {
                 match LogFile::create(dir, unix_s) {
                     Ok(f) => {
                         let rec = Recorder::start(s.time_usec, params, self.sysid);
-                        notes.push(Notice::new(
-                            Severity::Info,
-                            format!("logging to {}", f.path().display()),
-                        ));
+                        // The path (the host's clock) is not part of the log's content.
+                        tracing::info!("logging to {}", f.path().display());
+                        notes.push(Notice::new(Severity::Info, "logging started"));
                         self.open = Some((rec, f));
                     }
                     Err(e) => {
@@ -187,7 +186,7 @@ mod tests {
         assert!(step(&mut log, &mut s, false).is_empty());
         assert!(log.current().is_none());
         let n = step(&mut log, &mut s, true);
-        assert!(n[0].text.starts_with("logging to"), "{n:?}");
+        assert_eq!(n[0].text, "logging started");
         for _ in 0..300 {
             step(&mut log, &mut s, true);
         }

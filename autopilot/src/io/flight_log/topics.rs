@@ -179,7 +179,6 @@ pub const TOPICS: &[Topic] = &[
                 scalar(Ty::U64, "timestamp"),
                 scalar(Ty::U64, "fallbacks"),
                 scalar(Ty::U64, "panics"),
-                scalar(Ty::F32, "solve_time_us"),
                 scalar(Ty::F32, "extra_mass_kg"),
                 scalar(Ty::U32, "softened"),
                 scalar(Ty::U8, "controller"),
@@ -327,7 +326,7 @@ fn mpc_status(s: &Snapshot) -> Option<Record> {
         Record::new(s.time_usec)
             .u64(c.fallbacks)
             .u64(c.panics)
-            .f32(c.solve_us)
+            // Not the solve time: it is wall clock (streamed as NAMED_VALUE_FLOAT instead).
             .f32(c.extra_mass_kg.unwrap_or(0.0))
             .u32(c.softened)
             .u8(c.active)
