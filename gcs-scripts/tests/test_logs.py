@@ -151,16 +151,21 @@ def log_data(link: Link, log_id: int, ofs: int, count: int, wall_s: float = 2.0)
         return got
 
 
+def arm_when_ready(link: Link) -> None:
+    """Arm as soon as the pre-arm checks pass (the estimate and home are there)."""
+    for _ in range(40):
+        if link.arm(True) == mav.MAV_RESULT_ACCEPTED:
+            return
+        link.spin(0.5)
+    raise AssertionError("never armable")
+
+
 def test_log_protocol_and_ftp_refuse_bad_requests_as_px4(make_sim):
     # Armed on the ground for a while: no auto-disarm in between.
     sim = make_sim(realtime=True, speed=2.0, autopilot_args=["--param", "COM_DISARM_LAND=60"])
     link = Link(sim.gcs_url)
     link.wait_heartbeat(30.0)
-    # Pre-arm checks pass once the estimate and home are there.
-    for _ in range(40):
-        if link.arm(True) == mav.MAV_RESULT_ACCEPTED:
-            break
-        link.spin(0.5)
+    arm_when_ready(link)
     # Two logs: this one disarmed on the ground, then a second one being written.
     link.spin(1.0)
     for arm in (False, True):
@@ -228,10 +233,7 @@ def test_a_log_folder_that_cannot_be_written_is_a_warning_not_a_failure(make_sim
     sim = make_sim(realtime=True, speed=2.0, autopilot_args=["--log-dir", str(blocker / "log")])
     link = Link(sim.gcs_url)
     link.wait_heartbeat(30.0)
-    for _ in range(40):
-        if link.arm(True) == mav.MAV_RESULT_ACCEPTED:
-            break
-        link.spin(0.5)
+    arm_when_ready(link)
     assert link.takeoff(2.0) == mav.MAV_RESULT_ACCEPTED
     link.wait("1.5 m up", lambda m: m.relative_alt > 1500, 30.0, types=["GLOBAL_POSITION_INT"])
     warnings = [t for _, sev, t in link.statustexts if t.startswith("log: cannot create")]
