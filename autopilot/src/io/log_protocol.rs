@@ -95,6 +95,9 @@ impl LogProtocol {
                 let next = m.start.min(last_id);
                 let last = m.end.min(last_id).max(next);
                 self.list = Some(list);
+                // A new listing: ids are read again from it (a stale handle could be another log).
+                self.open = None;
+                self.sending = None;
                 self.listing = Some(Listing { peer, next, last });
             }
             MavMessage::LOG_REQUEST_DATA(m) => {
