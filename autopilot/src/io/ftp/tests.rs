@@ -231,3 +231,44 @@ fn crc_writes_unknown_opcodes_bad_sizes_and_other_targets() {
     );
     std::fs::remove_dir_all(&top).unwrap();
 }
+
+#[test]
+fn random_requests_are_answered_in_protocol_terms_and_never_panic() {
+    use rand::{Rng, SeedableRng};
+    let top = folder("fuzz");
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(13);
+    let mut srv = FtpServer::default();
+    let log = top.join("log");
+    let paths: [&[u8]; 5] = [
+        b"/",
+        b"/log/2026-12-17/08_00_00.ulg",
+        b"/log/..",
+        b"",
+        b"\xff\xfe/x",
+    ];
+    for _ in 0..20_000 {
+        let mut m = req(rng.gen(), rng.gen_range(0..20), rng.gen_range(0..3), 0, &[]);
+        m.payload[8..12].copy_from_slice(&rng.gen_range(0u32..2000).to_le_bytes());
+        if rng.gen_bool(0.5) {
+            let p = paths[rng.gen_range(0..paths.len())];
+            m.payload[12..12 + p.len()].copy_from_slice(p);
+            m.payload[4] = p.len() as u8 + rng.gen_range(0..2);
+        } else {
+            m.payload[4] = rng.gen();
+            rng.fill(&mut m.payload[12..]);
+        }
+        let seq = u16::from_le_bytes([m.payload[0], m.payload[1]]);
+        let out = srv.on_request(PEER, &m, SYSID, Some(&log));
+        assert!(!out.is_empty(), "every request is answered");
+        let MavMessage::FILE_TRANSFER_PROTOCOL(f) = &out[0].1 else {
+            panic!()
+        };
+        assert_eq!(
+            u16::from_le_bytes([f.payload[0], f.payload[1]]),
+            seq.wrapping_add(1)
+        );
+        assert!(matches!(f.payload[3], op::ACK | op::NAK));
+        srv.pump(4);
+    }
+    std::fs::remove_dir_all(&top).unwrap();
+}
