@@ -180,6 +180,7 @@ pub const TOPICS: &[Topic] = &[
                 scalar(Ty::U64, "fallbacks"),
                 scalar(Ty::U64, "panics"),
                 scalar(Ty::F32, "extra_mass_kg"),
+                scalar(Ty::F32, "disturbance_z_n"),
                 scalar(Ty::U32, "softened"),
                 scalar(Ty::U8, "controller"),
                 scalar(Ty::Bool, "extra_mass_valid"),
@@ -328,6 +329,8 @@ fn mpc_status(s: &Snapshot) -> Option<Record> {
             .u64(c.panics)
             // Not the solve time: it is wall clock (streamed as NAMED_VALUE_FLOAT instead).
             .f32(c.extra_mass_kg.unwrap_or(0.0))
+            // As NAMED_VALUE_FLOAT MPC_DZ: the estimate as a vertical force (negative: down).
+            .f32(-c.extra_mass_kg.unwrap_or(0.0) * 9.81)
             .u32(c.softened)
             .u8(c.active)
             .bool(c.extra_mass_kg.is_some()),
