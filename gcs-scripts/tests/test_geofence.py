@@ -118,9 +118,10 @@ def test_geofence_upload_download_clear_and_a_goto_stopped_at_the_fence(sim):
     assert HALF_M < max_east < HALF_M + 9.0, f"went {max_east:.1f} m east (fence at {HALF_M} m, goto at 20 m)"
 
 
-def test_fence_capabilities_params_and_arming_refused_outside_pymavlink(sim):
-    """AUTOPILOT_VERSION announces fence and rally; GF_* read as PX4's; arming outside an
-    inclusion circle is refused until GF_ACTION is 0."""
+def test_fence_capabilities_params_and_a_zone_without_home_dropped_pymavlink(sim):
+    """AUTOPILOT_VERSION announces fence and rally; GF_* read as PX4's; an inclusion circle that
+    does not contain home is stored as sent but not used, with PX4's critical text
+    (navigator/geofence.cpp), so arming is not refused by it."""
     from mpc_gcs.link import Link, mav
     from mpc_gcs.missions import Item
 
@@ -142,10 +143,8 @@ def test_fence_capabilities_params_and_arming_refused_outside_pymavlink(sim):
         assert gcs.mission_upload([circle], mission_type=1) == mav.MAV_MISSION_ACCEPTED
         back = gcs.mission_download(mission_type=1)
         assert [(it.command, it.param1) for it in back] == [(5003, 20.0)]
-        assert gcs.arm() != mav.MAV_RESULT_ACCEPTED
         gcs.spin_wall(0.5)
-        assert not gcs.armed()
-        assert gcs.param_set("GF_ACTION", 0, mav.MAV_PARAM_TYPE_INT32).value == 0
+        assert any("doesn't contain Home" in text for _, _, text in gcs.statustexts), gcs.statustexts
         assert gcs.arm() == mav.MAV_RESULT_ACCEPTED
         assert gcs.arm(False) == mav.MAV_RESULT_ACCEPTED
     finally:

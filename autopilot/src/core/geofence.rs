@@ -206,13 +206,16 @@ pub fn check_fence_item(r: &RawItem) -> Result<(), ItemError> {
         cmd::POLYGON_INCLUSION | cmd::POLYGON_EXCLUSION => vertex_count(r).map(|_| ()),
         cmd::CIRCLE_INCLUSION | cmd::CIRCLE_EXCLUSION => {
             let rad = r.params[0];
-            if rad.is_finite() && rad > 0.0 && rad < 1e6 {
+            // PX4 stores any radius; a zone that cannot hold home is dropped after the upload
+            // ([`admit_zones`]), which is what becomes of MAVSDK's "no circle" placeholder
+            // (radius 0 at 0 N 0 E). Negative and non-finite radii are nonsense on the wire.
+            if (0.0..1e6).contains(&rad) {
                 Ok(())
             } else {
                 Err(bad(
                     r.seq,
                     1,
-                    format!("circle radius {rad} m must be in (0, 1e6)"),
+                    format!("circle radius {rad} m must be in [0, 1e6)"),
                 ))
             }
         }
@@ -299,6 +302,38 @@ pub fn validate_fence(raw: &[RawItem]) -> Result<Fence, ItemError> {
         i += 1;
     }
     Ok(fence)
+}
+
+impl Zone {
+    /// Whether a point passes this zone: inside an inclusion, outside an exclusion.
+    pub fn passes(&self, origin: &LocalOrigin, p: &Vector3<f64>) -> bool {
+        self.contains(origin, p) == self.inclusion()
+    }
+}
+
+/// PX4's checks when a new fence is loaded (`navigator/geofence.cpp` `_updateFence`): a zone
+/// home does not pass is dropped ("Geofence invalid, doesn't contain Home position"), and so is
+/// one the vehicle does not pass while it flies with a breach action (`flying_at`). The upload
+/// itself stays accepted and stored as sent. Returns PX4's texts, one per dropped zone.
+pub fn admit_zones(
+    fence: &mut Fence,
+    origin: &LocalOrigin,
+    home_enu_m: Option<&Vector3<f64>>,
+    flying_at_enu_m: Option<&Vector3<f64>>,
+) -> Vec<String> {
+    let mut texts = vec![];
+    fence.zones.retain(|z| {
+        if home_enu_m.is_some_and(|h| !z.passes(origin, h)) {
+            texts.push("Geofence invalid, doesn't contain Home position".to_string());
+            return false;
+        }
+        if flying_at_enu_m.is_some_and(|p| !z.passes(origin, p)) {
+            texts.push("Geofence invalid, doesn't contain current vehicle position".to_string());
+            return false;
+        }
+        true
+    });
+    texts
 }
 
 /// Check one rally item on arrival.
@@ -542,6 +577,55 @@ mod tests {
     }
 
     #[test]
+    fn mavsdks_placeholder_circle_is_stored_and_dropped_as_px4_does() {
+        // The MAVSDK geofence example: a square around home plus `Circle(Point(0, 0), 0)`.
+        let mut raw = square(0, cmd::POLYGON_INCLUSION, 11.0);
+        raw.push(RawItem {
+            seq: 4,
+            frame: frame::GLOBAL_INT,
+            command: cmd::CIRCLE_INCLUSION,
+            current: 0,
+            autocontinue: 0,
+            params: [0.0; 4],
+            x: 0,
+            y: 0,
+            z: 0.0,
+        });
+        let mut f = validate_fence(&raw).expect("PX4 accepts the upload");
+        assert_eq!(f.zones.len(), 2);
+        let home = at(0.0, 0.0);
+        let texts = admit_zones(&mut f, &o(), Some(&home), None);
+        assert_eq!(texts, ["Geofence invalid, doesn't contain Home position"]);
+        assert_eq!(f.zones.len(), 1);
+        assert!(f.zones[0].inclusion());
+        // An exclusion zone over home, and one over the flying vehicle, go too.
+        let mut f = Fence {
+            zones: vec![
+                Zone::Circle {
+                    inclusion: false,
+                    lat_deg: HOME.lat_deg,
+                    lon_deg: HOME.lon_deg,
+                    radius_m: 5.0,
+                },
+                Zone::Circle {
+                    inclusion: true,
+                    lat_deg: HOME.lat_deg,
+                    lon_deg: HOME.lon_deg,
+                    radius_m: 50.0,
+                },
+            ],
+            return_point: None,
+        };
+        let texts = admit_zones(&mut f, &o(), None, Some(&at(60.0, 0.0)));
+        assert_eq!(
+            texts,
+            ["Geofence invalid, doesn't contain current vehicle position"]
+        );
+        assert_eq!(f.zones.len(), 1);
+        assert!(!f.zones[0].inclusion());
+    }
+
+    #[test]
     fn circle_contains_with_radius_and_boundary() {
         let c = Zone::Circle {
             inclusion: true,
@@ -614,8 +698,8 @@ mod tests {
                 |e| matches!(e, ItemError::InvalidSequence { .. }),
             ),
             (
-                "zero radius",
-                vec![item(0, cmd::CIRCLE_INCLUSION, 0.0, 0.0, 0.0)],
+                "negative radius",
+                vec![item(0, cmd::CIRCLE_INCLUSION, -1.0, 0.0, 0.0)],
                 |e| matches!(e, ItemError::InvalidParam { index: 1, .. }),
             ),
             (

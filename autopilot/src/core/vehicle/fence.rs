@@ -31,7 +31,20 @@ impl Vehicle {
         &mut self,
         raw: Vec<crate::core::mission::RawItem>,
     ) -> Result<(), ItemError> {
-        let f = geofence::validate_fence(&raw)?;
+        let mut f = geofence::validate_fence(&raw)?;
+        let home = self.home.map(|h| h.enu_m);
+        let flying = self.cfg().geofence_action != Action::None
+            && !matches!(
+                self.state,
+                State::Disarmed | State::ArmedOnGround | State::Landed
+            );
+        let here = self
+            .x
+            .filter(|_| flying)
+            .map(|x| Vector3::new(x[ix::X], x[ix::Y], x[ix::Z]));
+        for t in geofence::admit_zones(&mut f, &self.origin, home.as_ref(), here.as_ref()) {
+            self.note(Severity::Critical, t);
+        }
         self.fence.replace(raw, f);
         self.fence_monitor = geofence::Monitor::default();
         Ok(())
