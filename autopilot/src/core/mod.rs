@@ -1,8 +1,11 @@
 //! Commander, mission and reference path: pure, time passed in.
 
 pub mod battery;
+pub mod battery_warning;
+pub mod calibration;
 pub mod commander;
 pub mod controller;
+pub mod failure;
 pub mod geo;
 pub mod geofence;
 pub mod home;

@@ -11,6 +11,7 @@
 
 pub mod config;
 mod enter;
+mod failures;
 mod fence;
 mod lifecycle;
 mod queries;
@@ -19,8 +20,11 @@ mod requests;
 mod stores;
 
 use crate::control::RefPoint;
+use crate::core::battery_warning::BatteryWarning;
+use crate::core::calibration::Calibration;
 use crate::core::commander::{self, Context, Denied, Event, NavMode, State};
 use crate::core::controller::Lifecycle;
+use crate::core::failure::Failures;
 use crate::core::geo::{GeoPoint, LocalOrigin};
 use crate::core::geofence::{self, Fence, Stored};
 use crate::core::land_detector::LandDetector;
@@ -90,6 +94,11 @@ pub struct Vehicle {
     pending_takeoff_alt: Option<f64>,
     pending_reposition: Option<Target>,
     offboard: Stream,
+    /// Injected failures (MAV_CMD_INJECT_FAILURE).
+    pub failures: Failures,
+    battery_warning: BatteryWarning,
+    position_loss_reported: bool,
+    calibration: Calibration,
     /// Test hook: the next control step panics inside the controller.
     #[cfg(test)]
     inject_panic: bool,
@@ -131,6 +140,10 @@ impl Vehicle {
             pending_takeoff_alt: None,
             pending_reposition: None,
             offboard: Stream::default(),
+            failures: Failures::default(),
+            battery_warning: BatteryWarning::default(),
+            position_loss_reported: false,
+            calibration: Calibration::default(),
             #[cfg(test)]
             inject_panic: false,
         };
@@ -205,7 +218,9 @@ impl Vehicle {
             return false;
         }
         self.now_s = now_s;
+        let x = self.failures.sense(x);
         self.x = Some(x);
+        self.step_calibration();
         self.plant_alive = true;
         self.rebuild_if_needed();
         let pos = Vector3::new(x[ix::X], x[ix::Y], x[ix::Z]);
@@ -234,6 +249,7 @@ impl Vehicle {
     fn navigate(&mut self, ts: f64) {
         let Some(inp) = self.nav_input() else { return };
         self.check_geofence(&inp);
+        self.check_position_loss();
         if !self.armed() {
             return; // flight termination
         }

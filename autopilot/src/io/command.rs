@@ -168,6 +168,8 @@ pub fn handle(v: &mut Vehicle, rates: &mut RateTable, c: &Cmd) -> Reply {
             ..ok()
         },
         MAV_CMD_SET_MESSAGE_INTERVAL => set_message_interval(rates, c),
+        MAV_CMD_INJECT_FAILURE => crate::io::inject_failure::handle(v, c),
+        MAV_CMD_PREFLIGHT_CALIBRATION => crate::io::calibration::handle(v, c),
         MAV_CMD_GET_MESSAGE_INTERVAL => match finite(c.p[0]) {
             Some(id) if (0.0..65536.0).contains(&id) => Reply {
                 follow: vec![Follow::MessageInterval(id as u32)],
@@ -541,7 +543,7 @@ mod tests {
                 "interval for a non-stream",
                 long(
                     MAV_CMD_SET_MESSAGE_INTERVAL,
-                    [105.0, 1e6, 0.0, 0.0, 0.0, 0.0, 0.0],
+                    [27.0, 1e6, 0.0, 0.0, 0.0, 0.0, 0.0], // RAW_IMU: PX4 has no such stream
                 ),
                 MAV_RESULT_UNSUPPORTED,
             ),

@@ -13,6 +13,8 @@
 //!   [`offboard_parse`]): the microservices (pure).
 //! - [`set_mode`], [`ping`], [`ftp`] (a NAK), [`autopilot_version`], [`setup_signing`]: the
 //!   single-message handlers (pure: message in, reply out).
+//! - [`inject_failure`], [`calibration`]: the INJECT_FAILURE and PREFLIGHT_CALIBRATION commands
+//!   (arms of [`command`]).
 //! - [`telemetry`]: one file per stream, the per-link rate table and the telemetry clock.
 //! - [`statustext`]: a core notice as STATUSTEXT frames.
 //! - [`text_budget`]: the rate limit on STATUSTEXTs that answer ground-station traffic.
@@ -20,9 +22,11 @@
 //!   [`startup`]: its configuration, parameter loading and binding.
 
 pub mod autopilot_version;
+pub mod calibration;
 pub mod command;
 pub mod ftp;
 pub mod gcs_link;
+pub mod inject_failure;
 pub mod mission_protocol;
 pub mod offboard;
 pub mod offboard_parse;

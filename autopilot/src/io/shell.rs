@@ -173,7 +173,8 @@ impl Shell {
             .ok()
             .map(|d| d.as_micros() as u64);
         let truth = self.ground_truth.clone();
-        Snapshot::of(&self.v, self.battery, critical, truth, unix_us)
+        let battery = self.v.battery_reading(&self.battery);
+        Snapshot::of(&self.v, battery, critical, truth, unix_us)
     }
 
     fn broadcast(&mut self, msg: &MavMessage) {
@@ -358,13 +359,15 @@ impl Shell {
         // BAT_CAPACITY may change at any time (a runtime parameter).
         self.battery.capacity_mah = self.v.params.config().battery.capacity_mah;
         self.battery.on_state(s.time_usec, armed, rotor_sum);
+        self.v.on_battery(&self.battery);
         self.last_state_usec = Some(s.time_usec);
         if self.v.on_state(s.time(), s.x) {
             let t = Instant::now();
             self.v.control_step();
             self.v.set_solve_time_us(t.elapsed().as_secs_f64() * 1e6);
         }
-        let u = self.v.actuators();
+        // Injected motor failures act here, on what reaches the plant.
+        let u = self.v.rotor_outputs();
         let msg = plant_link::actuator_controls(s.time_usec, &u, self.v.armed());
         let f = self.plant_enc.encode(&msg);
         let _ = self.plant.try_send_to(&f, self.plant_addr);
@@ -561,12 +564,28 @@ impl Shell {
     }
 
     fn param_out(&mut self, link: usize, outs: Vec<param_protocol::Out>) {
+        let changed = outs
+            .iter()
+            .any(|o| matches!(o, param_protocol::Out::Changed));
+        let mut announce = vec![];
         for o in outs {
             match o {
-                param_protocol::Out::Reply(m) => self.links[link].send(&m),
+                param_protocol::Out::Reply(m) => {
+                    if changed && matches!(m, MavMessage::PARAM_VALUE(_)) {
+                        announce.push(m.clone());
+                    }
+                    self.links[link].send(&m)
+                }
                 param_protocol::Out::Text(n) => self.reply_text(n),
                 param_protocol::Out::Changed => self.save_params(),
             }
+        }
+        // A changed value is also announced on every link after the reply, as PX4's parameter
+        // manager sends changed parameters (`send_untransmitted`): other ground stations learn
+        // of it, and MAVSDK's parameter subscriptions (which skip the reply to their own set)
+        // fire: its Failure plugin learns that SYS_FAILURE_EN became 1 this way.
+        for m in announce {
+            self.broadcast(&m);
         }
     }
 

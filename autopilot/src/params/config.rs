@@ -10,6 +10,7 @@ use super::defs::DEFS;
 use super::ParamTable;
 use crate::control::nmpc::{ControllerKind, NmpcConfig, SwitcherConfig};
 use crate::control::CascadeConfig;
+use crate::core::battery_warning::{BatteryFailsafeConfig, LowBatteryAction};
 use crate::core::commander::{GcsLossAction, OffboardLossAction};
 use crate::core::geofence::{Action as FenceAction, SimpleLimits};
 use crate::core::mission::ValidationLimits;
@@ -33,6 +34,8 @@ pub struct Config {
     pub failsafe: FailsafeConfig,
     /// The simulated battery.
     pub battery: BatteryConfig,
+    /// Failure injection and the low-battery failsafe (px4misc).
+    pub failures: FailureConfig,
 }
 
 /// The position controller.
@@ -80,6 +83,15 @@ pub struct FailsafeConfig {
 pub struct BatteryConfig {
     /// `BAT_CAPACITY`, mAh.
     pub capacity_mah: f64,
+}
+
+/// Failure injection and the low-battery failsafe.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FailureConfig {
+    /// `SYS_FAILURE_EN`: MAV_CMD_INJECT_FAILURE allowed.
+    pub injection_enabled: bool,
+    /// `BAT_LOW_THR`, `BAT_CRIT_THR`, `BAT_EMERGEN_THR`, `COM_LOW_BAT_ACT`.
+    pub low_battery: BatteryFailsafeConfig,
 }
 
 impl Config {
@@ -188,6 +200,25 @@ fn build(r: &mut Reader) -> Config {
         battery: BatteryConfig {
             capacity_mah: read!(r, "BAT_CAPACITY"),
         },
+        failures: FailureConfig {
+            injection_enabled: read!(r, "SYS_FAILURE_EN") >= 0.5,
+            low_battery: BatteryFailsafeConfig {
+                low: read!(r, "BAT_LOW_THR"),
+                critical: read!(r, "BAT_CRIT_THR"),
+                emergency: read!(r, "BAT_EMERGEN_THR"),
+                action: low_battery_action(read!(r, "COM_LOW_BAT_ACT") as i64),
+            },
+        },
+    }
+}
+
+/// `COM_LOW_BAT_ACT` (PX4's values): 1 return, 2 land, 3 return or land; 0 warning.
+pub(crate) fn low_battery_action(code: i64) -> LowBatteryAction {
+    match code {
+        1 => LowBatteryAction::Return,
+        2 => LowBatteryAction::Land,
+        3 => LowBatteryAction::ReturnOrLand,
+        _ => LowBatteryAction::Warning,
     }
 }
 

@@ -67,4 +67,16 @@ pub const DEFS: &[ParamDef] = &[
     ParamDef { name: "GF_MAX_VER_DIST", kind: Real, default: 0.0, min: 0.0, max: 10000.0, unit: "m", mutability: Runtime,
         doc: "Largest height above home before a geofence breach; 0 = off" },
     ParamDef { name: "BAT_CAPACITY", kind: Real, default: 10000.0, min: 100.0, max: 100000.0, unit: "mAh", mutability: Runtime, doc: "Simulated battery capacity" },
+    // Failure injection and the low-battery failsafe (helper px4misc, issue 13; PX4's names,
+    // values and defaults: mavlink_receiver.cpp, lib/battery, commander/failsafe).
+    ParamDef { name: "SYS_FAILURE_EN", kind: Int, default: 0.0, min: 0.0, max: 1.0, unit: "", mutability: Runtime,
+        doc: "Failure injection (MAV_CMD_INJECT_FAILURE): 0 refused (DENIED), 1 enabled" },
+    ParamDef { name: "COM_LOW_BAT_ACT", kind: Int, default: 0.0, min: 0.0, max: 3.0, unit: "", mutability: Runtime,
+        doc: "Low-battery failsafe (PX4 values): 0 warning only, 1 return (land at emergency), 2 land at critical, 3 return at critical, land at emergency" },
+    ParamDef { name: "BAT_LOW_THR", kind: Real, default: 0.15, min: 0.12, max: 0.5, unit: "", mutability: Runtime,
+        doc: "Low battery level (remaining fraction): a warning" },
+    ParamDef { name: "BAT_CRIT_THR", kind: Real, default: 0.07, min: 0.05, max: 0.25, unit: "", mutability: Runtime,
+        doc: "Critical battery level (remaining fraction): COM_LOW_BAT_ACT" },
+    ParamDef { name: "BAT_EMERGEN_THR", kind: Real, default: 0.05, min: 0.03, max: 0.1, unit: "", mutability: Runtime,
+        doc: "Emergency battery level (remaining fraction): land unless COM_LOW_BAT_ACT is 0" },
 ];

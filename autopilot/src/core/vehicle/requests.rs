@@ -50,7 +50,10 @@ impl Vehicle {
     /// A ground-station request. Idempotent where the state already matches.
     pub fn request(&mut self, r: Request) -> Result<(), Denied> {
         match r {
-            Request::Arm => self.apply(Event::Arm),
+            Request::Arm => match self.failure_arm_check().filter(|_| !self.armed()) {
+                Some(why) => Err(Denied::PreArm(why)),
+                None => self.apply(Event::Arm),
+            },
             Request::Disarm { force } => self.apply(Event::Disarm { force }),
             Request::Takeoff { rel_alt_m } => {
                 if self.state == State::Takeoff && rel_alt_m.is_none() {

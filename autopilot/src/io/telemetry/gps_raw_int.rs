@@ -1,4 +1,5 @@
-//! GPS_RAW_INT: a simulated 3D fix at the estimated position.
+//! GPS_RAW_INT: a simulated 3D fix at the estimated position (no fix under an injected GPS
+//! failure).
 
 use super::Snapshot;
 use crate::core::geo::heading_from_yaw_enu;
@@ -12,6 +13,18 @@ pub const NAME: &str = "GPS_RAW_INT";
 /// Encode.
 pub fn encode(s: &Snapshot) -> Option<MavMessage> {
     let x = s.x.as_ref()?;
+    if !s.gps_ok {
+        // An injected GPS failure: the receiver reports no fix.
+        return Some(MavMessage::GPS_RAW_INT(GPS_RAW_INT_DATA {
+            time_usec: s.time_usec,
+            eph: u16::MAX,
+            epv: u16::MAX,
+            vel: u16::MAX,
+            cog: u16::MAX,
+            fix_type: GpsFixType::GPS_FIX_TYPE_NO_FIX,
+            ..Default::default()
+        }));
+    }
     let g = s.origin.to_geo(&Vector3::new(x[ix::X], x[ix::Y], x[ix::Z]));
     let v = (x[ix::VX].powi(2) + x[ix::VY].powi(2)).sqrt();
     let cog = if v > 0.1 {

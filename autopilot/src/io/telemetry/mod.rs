@@ -13,10 +13,15 @@ pub mod global_position_int;
 pub mod gps_raw_int;
 pub mod ground_truth;
 pub mod heartbeat;
+pub mod highres_imu;
 pub mod home_position;
+pub mod imu;
 pub mod local_position_ned;
 pub mod mission_current;
+pub mod odometry;
 pub mod position_target_local_ned;
+pub mod scaled_imu;
+pub mod scaled_pressure;
 pub mod sys_status;
 pub mod system_time;
 pub mod vfr_hud;
@@ -73,6 +78,8 @@ pub struct Snapshot {
     pub unix_time_usec: Option<u64>,
     /// The plant's last HIL_STATE_QUATERNION (ground truth), if any.
     pub ground_truth: Option<HIL_STATE_QUATERNION_DATA>,
+    /// GPS working (no injected GPS failure).
+    pub gps_ok: bool,
 }
 
 impl Snapshot {
@@ -107,6 +114,7 @@ impl Snapshot {
             rotors: v.actuators().into(),
             unix_time_usec,
             ground_truth,
+            gps_ok: v.failures.position_valid(),
         }
     }
 
@@ -139,6 +147,7 @@ impl Snapshot {
             rotors: [0.0; 4],
             unix_time_usec: None,
             ground_truth: None,
+            gps_ok: true,
         }
     }
 
@@ -309,6 +318,37 @@ pub const STREAMS: &[Stream] = &[
         id: id_of::<HIL_STATE_QUATERNION_DATA>(),
         name: "HIL_STATE_QUATERNION",
         encode: Encode::One(ground_truth::encode),
+        default_hz: 0.0,
+        group: 255,
+    },
+    // The sensor and estimator streams MAVSDK's telemetry plugin asks for by
+    // SET_MESSAGE_INTERVAL (set_rate_imu, set_rate_scaled_imu, set_rate_odometry,
+    // set_rate_scaled_pressure): off until requested, in no REQUEST_DATA_STREAM group.
+    Stream {
+        id: id_of::<HIGHRES_IMU_DATA>(),
+        name: "HIGHRES_IMU",
+        encode: Encode::One(highres_imu::encode),
+        default_hz: 0.0,
+        group: 255,
+    },
+    Stream {
+        id: id_of::<SCALED_IMU_DATA>(),
+        name: "SCALED_IMU",
+        encode: Encode::One(scaled_imu::encode),
+        default_hz: 0.0,
+        group: 255,
+    },
+    Stream {
+        id: id_of::<SCALED_PRESSURE_DATA>(),
+        name: "SCALED_PRESSURE",
+        encode: Encode::One(scaled_pressure::encode),
+        default_hz: 0.0,
+        group: 255,
+    },
+    Stream {
+        id: id_of::<ODOMETRY_DATA>(),
+        name: "ODOMETRY",
+        encode: Encode::One(odometry::encode),
         default_hz: 0.0,
         group: 255,
     },

@@ -20,6 +20,10 @@ pub fn encode(s: &Snapshot) -> Option<MavMessage> {
     } else {
         MavSysStatusSensor::empty()
     };
+    if !s.gps_ok {
+        // An injected GPS failure: MAVSDK's health then says no global position.
+        health.remove(MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_GPS);
+    }
     if s.armable || s.armed {
         health |= MavSysStatusSensor::MAV_SYS_STATUS_PREARM_CHECK;
     }

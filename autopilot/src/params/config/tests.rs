@@ -53,6 +53,15 @@ fn the_default_table_is_what_the_code_used_before() {
         battery: BatteryConfig {
             capacity_mah: 10000.0,
         },
+        failures: FailureConfig {
+            injection_enabled: false,
+            low_battery: crate::core::battery_warning::BatteryFailsafeConfig {
+                low: 0.15,
+                critical: 0.07,
+                emergency: 0.05,
+                action: crate::core::battery_warning::LowBatteryAction::Warning,
+            },
+        },
     };
     assert_eq!(c, want);
     assert_eq!(c.controller.switcher.cascade, CascadeConfig::offline());

@@ -1,0 +1,93 @@
+//! The one source of the IMU-like streams (HIGHRES_IMU, SCALED_IMU, SCALED_PRESSURE): what the
+//! vehicle's sensors would read, derived from the plant's report. A later simulated-sensor
+//! model replaces this file only.
+//!
+//! - Specific force (what an accelerometer reads), body FRD: the plant's HIL_STATE_QUATERNION
+//!   `xacc..zacc` (mG; the plant derives it from its true acceleration and the reported, noisy,
+//!   attitude). At rest it is about (0, 0, -9.8).
+//! - Body rates, FRD: the reported state's (with the plant's seeded noise).
+//! - Magnetic field: a fixed Earth field (central Europe: 0.22 G north, 0.01 G east, 0.43 G
+//!   down) rotated into the body by the reported attitude.
+//! - Pressure and temperature: the International Standard Atmosphere at the AMSL altitude.
+
+use super::Snapshot;
+use nalgebra::Vector3;
+use quad_model::frames::NedFrdState;
+use quad_model::ix;
+
+/// Standard gravity, for HIL_STATE_QUATERNION's mG.
+const STANDARD_G_M_S2: f64 = 9.80665;
+/// The Earth field in NED, gauss.
+const EARTH_FIELD_NED_GAUSS: [f64; 3] = [0.22, 0.01, 0.43];
+
+/// One IMU reading.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ImuSample {
+    /// Vehicle time, µs.
+    pub time_usec: u64,
+    /// Specific force, body FRD, m/s^2.
+    pub accel_frd_m_s2: Vector3<f64>,
+    /// Body rates, FRD, rad/s.
+    pub gyro_frd_rad_s: Vector3<f64>,
+    /// Magnetic field, body FRD, gauss.
+    pub mag_frd_gauss: Vector3<f64>,
+    /// Static pressure, hPa.
+    pub pressure_hpa: f64,
+    /// Pressure altitude (AMSL, ISA), m.
+    pub pressure_alt_m: f64,
+    /// Air temperature, degC.
+    pub temperature_c: f64,
+}
+
+/// ISA static pressure at `alt_m` AMSL, hPa.
+pub fn isa_pressure_hpa(alt_m: f64) -> f64 {
+    1013.25 * (1.0 - 2.25577e-5 * alt_m).powf(5.25588)
+}
+
+/// The sample of snapshot `s`: None without a plant report or a state.
+pub fn sample(s: &Snapshot) -> Option<ImuSample> {
+    let gt = s.ground_truth.as_ref()?;
+    let x = s.x.as_ref()?;
+    let n = NedFrdState::from_state(x);
+    let mg = |v: i16| f64::from(v) * STANDARD_G_M_S2 / 1000.0;
+    let alt_m = s.origin.0.alt_amsl_m + x[ix::Z];
+    Some(ImuSample {
+        time_usec: s.time_usec,
+        accel_frd_m_s2: Vector3::new(mg(gt.xacc), mg(gt.yacc), mg(gt.zacc)),
+        gyro_frd_rad_s: n.rates_frd_rad_s,
+        mag_frd_gauss: n
+            .q_ned_frd
+            .inverse_transform_vector(&Vector3::from(EARTH_FIELD_NED_GAUSS)),
+        pressure_hpa: isa_pressure_hpa(alt_m),
+        pressure_alt_m: alt_m,
+        temperature_c: 15.0 - 0.0065 * alt_m,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use mavlink::dialects::common::HIL_STATE_QUATERNION_DATA;
+    use quad_model::State12;
+
+    #[test]
+    fn at_rest_level_it_reads_one_g_up_and_the_earth_field() {
+        let mut s = Snapshot::example(Some(State12::zeros()));
+        assert!(sample(&s).is_none(), "no plant report yet");
+        s.ground_truth = Some(HIL_STATE_QUATERNION_DATA {
+            zacc: -1000,
+            ..Default::default()
+        });
+        let m = sample(&s).unwrap();
+        assert!((m.accel_frd_m_s2.z + 9.80665).abs() < 1e-9);
+        assert_eq!(m.gyro_frd_rad_s, Vector3::zeros());
+        // Model yaw 0 = facing east: body forward is east, right is south.
+        assert!(
+            (m.mag_frd_gauss - Vector3::new(0.01, -0.22, 0.43)).norm() < 1e-9,
+            "{}",
+            m.mag_frd_gauss
+        );
+        assert!((m.pressure_hpa - 956.0).abs() < 0.5, "{}", m.pressure_hpa); // 488 m AMSL
+        assert!((isa_pressure_hpa(0.0) - 1013.25).abs() < 1e-9);
+    }
+}
