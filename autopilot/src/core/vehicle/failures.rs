@@ -69,7 +69,8 @@ impl Vehicle {
         self.apply_all(ev.into_iter().collect());
     }
 
-    fn in_air(&self) -> bool {
+    /// In one of the flying states (what the failsafes and the geofence act in).
+    pub(super) fn in_air(&self) -> bool {
         matches!(
             self.state,
             State::Takeoff

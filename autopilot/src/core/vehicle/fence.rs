@@ -33,11 +33,7 @@ impl Vehicle {
     ) -> Result<(), ItemError> {
         let mut f = geofence::validate_fence(&raw)?;
         let home = self.home.map(|h| h.enu_m);
-        let flying = self.cfg().geofence_action != Action::None
-            && !matches!(
-                self.state,
-                State::Disarmed | State::ArmedOnGround | State::Landed
-            );
+        let flying = self.cfg().geofence_action != Action::None && self.in_air();
         let here = self
             .x
             .filter(|_| flying)
@@ -86,15 +82,7 @@ impl Vehicle {
     /// The breach check of every navigation step in the air, and `GF_ACTION` when a breach
     /// starts (once per breach: flying back inside re-arms it).
     pub(super) fn check_geofence(&mut self, inp: &NavInput) {
-        let in_air = matches!(
-            self.state,
-            State::Takeoff
-                | State::Hold
-                | State::Mission
-                | State::Rtl
-                | State::Land
-                | State::Offboard
-        );
+        let in_air = self.in_air();
         let cfg = self.cfg();
         let breach = if in_air {
             geofence::check(

@@ -1,10 +1,22 @@
-//! BATTERY_STATUS: the simulated 4S pack.
+//! BATTERY_STATUS: the simulated 4S pack, with PX4's warning level as the charge state.
 
 use super::Snapshot;
+use crate::core::battery_warning::Level;
 use mavlink::dialects::common::*;
 
 /// Stream name.
 pub const NAME: &str = "BATTERY_STATUS";
+
+/// PX4's warning level as MAV_BATTERY_CHARGE_STATE.
+fn charge_state(l: Level) -> MavBatteryChargeState {
+    use MavBatteryChargeState::*;
+    match l {
+        Level::None => MAV_BATTERY_CHARGE_STATE_OK,
+        Level::Low => MAV_BATTERY_CHARGE_STATE_LOW,
+        Level::Critical => MAV_BATTERY_CHARGE_STATE_CRITICAL,
+        Level::Emergency => MAV_BATTERY_CHARGE_STATE_EMERGENCY,
+    }
+}
 
 /// Encode.
 pub fn encode(s: &Snapshot) -> Option<MavMessage> {
@@ -23,6 +35,7 @@ pub fn encode(s: &Snapshot) -> Option<MavMessage> {
         mavtype: MavBatteryType::MAV_BATTERY_TYPE_LIPO,
         battery_remaining: (b.remaining() * 100.0).round() as i8,
         time_remaining: 0,
+        charge_state: charge_state(s.battery_level),
         ..Default::default()
     }))
 }

@@ -80,6 +80,8 @@ pub struct Snapshot {
     pub ground_truth: Option<HIL_STATE_QUATERNION_DATA>,
     /// GPS working (no injected GPS failure).
     pub gps_ok: bool,
+    /// PX4's battery warning level.
+    pub battery_level: crate::core::battery_warning::Level,
 }
 
 impl Snapshot {
@@ -115,6 +117,7 @@ impl Snapshot {
             unix_time_usec,
             ground_truth,
             gps_ok: v.failures.position_valid(),
+            battery_level: v.battery_level(),
         }
     }
 
@@ -148,6 +151,7 @@ impl Snapshot {
             unix_time_usec: None,
             ground_truth: None,
             gps_ok: true,
+            battery_level: Default::default(),
         }
     }
 
