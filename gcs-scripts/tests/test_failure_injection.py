@@ -86,7 +86,11 @@ def test_motor_off_in_hover_brings_the_vehicle_down(sim):
     assert z_min < z0 - 1.0 or tilt > math.radians(45), "a quad on 3 rotors kept flying"
 
 
-def test_gps_lost_in_hold_descends_and_lands(sim):
+@pytest.mark.parametrize("wind_n", [0.0, 1.0])
+def test_gps_lost_in_hold_descends_and_lands(make_sim, wind_n):
+    """Without wind it comes straight down; with a steady east wind force it drifts downwind:
+    without a position nothing holds it (as PX4's Descend, which only levels)."""
+    sim = make_sim(plant_args=["--wind-n", f"{wind_n},0,0"])
     out = {}
 
     async def flight():
@@ -109,12 +113,16 @@ def test_gps_lost_in_hold_descends_and_lands(sim):
     after = truth.rows_between(out["t_inject"], 1e9)
     assert truth["landed"][after[-1]] == 1.0
     assert truth["z"][after[-1]] < 0.2
-    # It came straight down (no position to fly to, no horizontal correction, no wind): it stays
-    # within a few metres of where it lost the GPS.
+    # No position to fly to and no horizontal correction: it only levels.
     x0, y0 = truth["x"][after[0]], truth["y"][after[0]]
     drift = max(math.hypot(truth["x"][i] - x0, truth["y"][i] - y0) for i in after)
-    print(f"GPS lost: landed {out['landed_after_s']:.1f} s later, drift {drift:.2f} m")
-    assert drift < 3.0
+    east = truth["x"][after[-1]] - x0
+    print(f"GPS lost (wind {wind_n} N east): landed {out['landed_after_s']:.1f} s later, "
+          f"drift {drift:.2f} m (east {east:.2f} m)")
+    if wind_n == 0.0:
+        assert drift < 0.5
+    else:
+        assert east > 1.0, "the wind did not push it: something still held the position"
 
 
 def test_empty_battery_with_com_low_bat_act_land_lands(sim):
