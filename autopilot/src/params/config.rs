@@ -10,6 +10,7 @@ use super::defs::DEFS;
 use super::ParamTable;
 use crate::control::nmpc::{ControllerKind, NmpcConfig, SwitcherConfig};
 use crate::control::CascadeConfig;
+use crate::core::battery_warning::{BatteryFailsafeConfig, LowBatteryAction};
 use crate::core::commander::{GcsLossAction, OffboardLossAction};
 use crate::core::geofence::{Action as FenceAction, SimpleLimits};
 use crate::core::mission::ValidationLimits;
@@ -35,6 +36,8 @@ pub struct Config {
     pub battery: BatteryConfig,
     /// The flight log.
     pub logger: LoggerConfig,
+    /// Failure injection and the low-battery failsafe.
+    pub failures: FailureConfig,
 }
 
 /// The position controller.
@@ -111,6 +114,15 @@ fn log_mode(v: i64) -> LogMode {
         2 => LogMode::BootToShutdown,
         _ => LogMode::ArmToDisarm,
     }
+}
+
+/// Failure injection and the low-battery failsafe.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FailureConfig {
+    /// `SYS_FAILURE_EN`: MAV_CMD_INJECT_FAILURE allowed.
+    pub injection_enabled: bool,
+    /// `BAT_LOW_THR`, `BAT_CRIT_THR`, `BAT_EMERGEN_THR`, `COM_LOW_BAT_ACT`.
+    pub low_battery: BatteryFailsafeConfig,
 }
 
 impl Config {
@@ -222,6 +234,25 @@ fn build(r: &mut Reader) -> Config {
         logger: LoggerConfig {
             mode: log_mode(read!(r, "SDLOG_MODE") as i64),
         },
+        failures: FailureConfig {
+            injection_enabled: read!(r, "SYS_FAILURE_EN") >= 0.5,
+            low_battery: BatteryFailsafeConfig {
+                low: read!(r, "BAT_LOW_THR"),
+                critical: read!(r, "BAT_CRIT_THR"),
+                emergency: read!(r, "BAT_EMERGEN_THR"),
+                action: low_battery_action(read!(r, "COM_LOW_BAT_ACT") as i64),
+            },
+        },
+    }
+}
+
+/// `COM_LOW_BAT_ACT` (PX4's values): 1 return, 2 land, 3 return or land; 0 warning.
+pub(crate) fn low_battery_action(code: i64) -> LowBatteryAction {
+    match code {
+        1 => LowBatteryAction::Return,
+        2 => LowBatteryAction::Land,
+        3 => LowBatteryAction::ReturnOrLand,
+        _ => LowBatteryAction::Warning,
     }
 }
 

@@ -70,4 +70,16 @@ pub const DEFS: &[ParamDef] = &[
     // Flight logs (issue 13, logs helper): PX4's logger parameter, PX4's values and default.
     ParamDef { name: "SDLOG_MODE", kind: Int, default: 0.0, min: -1.0, max: 2.0, unit: "", mutability: Runtime,
         doc: "When the ULog flight log is written (PX4 values): -1 never, 0 from arming to disarming, 1 from boot until the first disarm, 2 from boot until shutdown" },
+    // Failure injection and the low-battery failsafe (helper px4misc, issue 13; PX4's names,
+    // values and defaults: mavlink_receiver.cpp, lib/battery, commander/failsafe).
+    ParamDef { name: "SYS_FAILURE_EN", kind: Int, default: 0.0, min: 0.0, max: 1.0, unit: "", mutability: Runtime,
+        doc: "Failure injection (MAV_CMD_INJECT_FAILURE): 0 refused (DENIED), 1 enabled" },
+    ParamDef { name: "COM_LOW_BAT_ACT", kind: Int, default: 0.0, min: 0.0, max: 3.0, unit: "", mutability: Runtime,
+        doc: "Low-battery failsafe (PX4 values): 0 warning only, 1 return (land at emergency), 2 land at critical, 3 return at critical, land at emergency" },
+    ParamDef { name: "BAT_LOW_THR", kind: Real, default: 0.15, min: 0.12, max: 0.5, unit: "", mutability: Runtime,
+        doc: "Low battery level (remaining fraction): a warning" },
+    ParamDef { name: "BAT_CRIT_THR", kind: Real, default: 0.07, min: 0.05, max: 0.25, unit: "", mutability: Runtime,
+        doc: "Critical battery level (remaining fraction): COM_LOW_BAT_ACT" },
+    ParamDef { name: "BAT_EMERGEN_THR", kind: Real, default: 0.05, min: 0.03, max: 0.1, unit: "", mutability: Runtime,
+        doc: "Emergency battery level (remaining fraction): land unless COM_LOW_BAT_ACT is 0" },
 ];
