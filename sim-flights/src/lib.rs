@@ -8,11 +8,13 @@
 //! - [`reference`]: the letters and the step as references over time.
 //! - [`cascade`]: flights of the linear MPC cascade with a 1 kHz log, their metrics, and one
 //!   subsystem MPC on its own discrete model.
+//! - [`envelope`]: test references at PX4's limits and flights judged in the px4 envelope.
 //! - [`nmpc`]: flights of any controller (the switcher, the NMPC) logged per control period.
 //!
 //! Deterministic and clock-free like the core: time is the step counter.
 
 pub mod cascade;
+pub mod envelope;
 pub mod nmpc;
 pub mod reference;
 

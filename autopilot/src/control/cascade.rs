@@ -1,10 +1,13 @@
 //! The cascade: the four subsystem MPCs, their disturbance observers and the recombination into
-//! rotor commands, in one allocation-free `step`.
+//! rotor commands, in one allocation-free `step`. In the seed's envelope the four virtual inputs
+//! are recombined linearly around the hover trim; in the px4 envelope the x, y MPCs plan
+//! snaps and z an acceleration, and [`ThrustVectoring`] turns them into rotor commands.
 
+use super::envelope::{extra_mass_from_accel_kg, Envelope, ThrustVectoring};
 use super::observer::{extra_mass_kg, DisturbanceObserver};
 use super::subsystem::{StepPath, SubsystemMpc};
 use super::{CascadeConfig, ControlError, ControlOutput, RefPoint};
-use quad_model::{recombine, trim_input, Axis, Params, State12, Subsystem};
+use quad_model::{recombine, trim_input, Axis, Params, State12};
 
 /// Telemetry of the controller: the latest step and running counts since build or `reset`.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -13,7 +16,8 @@ pub struct Diagnostics {
     pub disturbance: [f64; 4],
     /// Extra mass equivalent to the z disturbance, kg (`None` while offset-free z is off or unseeded).
     pub extra_mass_kg: Option<f64>,
-    /// Virtual inputs of the last step [w_x, w_y, w_z, w_yaw], rotor units.
+    /// Virtual inputs of the last step [w_x, w_y, w_z, w_yaw], rotor units (in the px4
+    /// envelope x and y are snaps, m/s⁴, and z an acceleration, m/s²).
     pub w: [f64; 4],
     /// QP iterations of the last step per axis (0 on the shortcut).
     pub qp_iterations: [u32; 4],
@@ -39,6 +43,8 @@ pub struct Cascade {
     params: Params,
     mpc: Vec<SubsystemMpc>,
     observers: Vec<Option<DisturbanceObserver>>,
+    /// The px4 envelope's allocation (`None` in the seed's).
+    vectoring: Option<ThrustVectoring>,
     /// Output reference per axis at the N+1 nodes.
     refs: Vec<Vec<f64>>,
     x_sub: [[f64; 4]; 4],
@@ -51,6 +57,7 @@ impl Clone for Cascade {
     fn clone(&self) -> Self {
         let mut c = Cascade::new(&self.config).expect("configuration was valid when built");
         c.observers.clone_from(&self.observers);
+        c.vectoring.clone_from(&self.vectoring);
         c.diagnostics = self.diagnostics.clone();
         c
     }
@@ -64,7 +71,8 @@ impl Cascade {
         let mut mpc = Vec::with_capacity(4);
         let mut observers = Vec::with_capacity(4);
         for axis in Axis::ALL {
-            let mut m = SubsystemMpc::new(&config.subsystem_setup(axis))?;
+            let setup = config.subsystem_setup(axis);
+            let mut m = SubsystemMpc::new(&setup)?;
             m.shortcut_enabled = config.shortcut;
             mpc.push(m);
             let poles: Option<&[f64]> = match axis {
@@ -74,9 +82,10 @@ impl Cascade {
             };
             let obs = match poles {
                 Some(p) => {
-                    let (a, b) = Subsystem::at_hover(&params, axis).discrete(config.ts_s);
+                    let model = setup.model();
+                    let (a, b) = model.discrete(config.ts_s);
                     Some(
-                        DisturbanceObserver::new(&a, &b, axis.output_index(), p)
+                        DisturbanceObserver::new(&a, &b, model.output_index(), p)
                             .map_err(|e| ControlError::Observer(axis, e))?,
                     )
                 }
@@ -84,11 +93,16 @@ impl Cascade {
             };
             observers.push(obs);
         }
+        let vectoring = match &config.envelope {
+            Envelope::Seed => None,
+            Envelope::Px4(env) => Some(ThrustVectoring::new(env)),
+        };
         Ok(Self {
             config: config.clone(),
             params,
             mpc,
             observers,
+            vectoring,
             refs: vec![vec![0.0; config.horizon + 1]; 4],
             x_sub: [[0.0; 4]; 4],
             diagnostics: Diagnostics::default(),
@@ -103,6 +117,11 @@ impl Cascade {
     /// Telemetry of the last step and the running counts.
     pub fn diagnostics(&self) -> &Diagnostics {
         &self.diagnostics
+    }
+
+    /// The px4 envelope's flat map to rotor commands (`None` in the seed's envelope).
+    pub fn vectoring(&self) -> Option<&ThrustVectoring> {
+        self.vectoring.as_ref()
     }
 
     /// One subsystem's controller (terminal set, gains), for telemetry, figures and tests.
@@ -123,7 +142,7 @@ impl Cascade {
         for axis in Axis::ALL {
             let i = axis.index();
             self.load_sub(axis, x);
-            let n = axis.states().len();
+            let n = self.mpc[i].n_states();
             if let Some(o) = &mut self.observers[i] {
                 o.reset(&self.x_sub[i][..n]);
             }
@@ -131,9 +150,21 @@ impl Cascade {
         self.diagnostics = Diagnostics::default();
     }
 
+    /// Load `axis`'s subsystem state from `x` (and, for a flat chain, the jerk and acceleration
+    /// the attitude and body rates give, from the vectoring).
     fn load_sub(&mut self, axis: Axis, x: &State12) {
-        for (j, &s) in axis.states().iter().enumerate() {
-            self.x_sub[axis.index()][j] = x[s];
+        let i = axis.index();
+        let m = &self.mpc[i];
+        let off = if m.flat_chain() { 2 } else { 0 };
+        if off == 2 {
+            let f = self
+                .vectoring
+                .as_ref()
+                .map_or([[0.0; 2]; 2], |tv| tv.flat_state(x));
+            self.x_sub[i][..2].copy_from_slice(&f[usize::from(axis == Axis::Y)]);
+        }
+        for (j, &s) in m.states().iter().enumerate() {
+            self.x_sub[i][j + off] = x[s];
         }
     }
 
@@ -164,14 +195,11 @@ impl Cascade {
         let mut w = [0.0; 4];
         let mut softened = 0;
         let mut fallback = false;
-        let d = &mut self.diagnostics;
-        d.steps += 1;
+        self.diagnostics.steps += 1;
         for axis in Axis::ALL {
             let i = axis.index();
-            let n = axis.states().len();
-            for (j, &s) in axis.states().iter().enumerate() {
-                self.x_sub[i][j] = x_est[s];
-            }
+            self.load_sub(axis, x_est);
+            let n = self.mpc[i].n_states();
             let x0 = &self.x_sub[i][..n];
             let dist = match &mut self.observers[i] {
                 Some(o) => {
@@ -183,6 +211,7 @@ impl Cascade {
                 None => 0.0,
             };
             let out = self.mpc[i].step(x0, &self.refs[i], dist);
+            let d = &mut self.diagnostics;
             w[i] = out.w;
             softened += out.softened;
             d.softened_count += u64::from(out.softened);
@@ -201,16 +230,26 @@ impl Cascade {
             d.qp_iterations[i] = out.iterations;
             d.disturbance[i] = dist;
             if let Some(o) = &mut self.observers[i] {
-                o.update(out.w, x0[axis.output_index()]);
+                o.update(out.w, x0[n - 1]);
             }
         }
-        d.w = w;
-        let mass = self.observers[Axis::Z.index()]
+        self.diagnostics.w = w;
+        let d_z = self.observers[Axis::Z.index()]
             .as_ref()
-            .map(|o| extra_mass_kg(o.disturbance(), self.params.k_f_n, self.params.g_m_s2));
-        d.extra_mass_kg = mass;
-        let u = recombine(&trim_input(&self.params), &w)
-            .map(|v| v.clamp(self.params.u_min, self.params.u_max));
+            .map(DisturbanceObserver::disturbance);
+        let p = &self.params;
+        let (mass, u) = match &mut self.vectoring {
+            None => (
+                d_z.map(|d| extra_mass_kg(d, p.k_f_n, p.g_m_s2)),
+                recombine(&trim_input(p), &w).map(|v| v.clamp(p.u_min, p.u_max)),
+            ),
+            Some(tv) => {
+                // x and y plan snaps, z an acceleration
+                let u = tv.allocate(x_est, [w[0], w[1]], w[2], d_z.unwrap_or(0.0), w[3]);
+                (d_z.map(|d| extra_mass_from_accel_kg(d, p)), u)
+            }
+        };
+        self.diagnostics.extra_mass_kg = mass;
         ControlOutput {
             u,
             extra_mass_kg: mass,

@@ -6,6 +6,7 @@
 
 pub mod active_set;
 pub mod cascade;
+pub mod envelope;
 pub mod invariant;
 pub mod lqr;
 pub mod nmpc;
@@ -14,8 +15,10 @@ pub mod polytope;
 pub mod qp;
 pub mod subsystem;
 pub mod target;
+pub mod translational;
 
 pub use cascade::{Cascade, Diagnostics};
+pub use envelope::{Envelope, EnvelopeConfig};
 pub use subsystem::StepPath;
 
 use nalgebra::Vector3;
@@ -58,6 +61,11 @@ pub struct CascadeConfig {
     /// a limit only makes a flight depend on the machine's load. Below 1 emulates an on-board
     /// real-time budget (`MPC_SOLVE_FRAC`).
     pub solver_time_fraction: f64,
+    /// The flight envelope: the seed's small-angle subsystems (default, the `course` profile) or
+    /// the px4 envelope's translational MPCs with thrust vectoring ([`envelope`]). In the px4
+    /// envelope the x, y, z rows of `q_diag`, `r` and `terminal_input_margin` give way to the
+    /// [`EnvelopeConfig`]'s.
+    pub envelope: Envelope,
 }
 
 impl CascadeConfig {
@@ -80,6 +88,22 @@ impl CascadeConfig {
     /// from here, and so does every study of one subsystem alone (tests, figures, benches).
     pub fn subsystem_setup(&self, axis: Axis) -> subsystem::SubsystemSetup {
         let i = axis.index();
+        if let (Envelope::Px4(env), true) = (&self.envelope, axis != Axis::Yaw) {
+            let (q, r, margin) = match axis {
+                Axis::Z => (env.q_z.to_vec(), env.r_z, env.z_terminal_margin_m_s2),
+                Axis::X | Axis::Y | Axis::Yaw => (env.q_xy.to_vec(), env.r_xy, 0.0),
+            };
+            return subsystem::SubsystemSetup {
+                axis,
+                ts_s: self.ts_s,
+                horizon: self.horizon,
+                q_diag: q,
+                r,
+                terminal_input_margin: margin,
+                time_limit_s: self.solver_time_fraction * self.ts_s,
+                translational: Some(env.limits(axis, &quad_model::Params::nominal())),
+            };
+        }
         subsystem::SubsystemSetup {
             axis,
             ts_s: self.ts_s,
@@ -88,6 +112,7 @@ impl CascadeConfig {
             r: self.r[i],
             terminal_input_margin: self.terminal_input_margin[i],
             time_limit_s: self.solver_time_fraction * self.ts_s,
+            translational: None,
         }
     }
 
@@ -100,8 +125,14 @@ impl CascadeConfig {
         if !(1..=400).contains(&self.horizon) {
             return bad("horizon must be 1..=400 input moves");
         }
+        if let Envelope::Px4(env) = &self.envelope {
+            env.validate()?;
+        }
         for axis in Axis::ALL {
             let i = axis.index();
+            if axis != Axis::Yaw && matches!(self.envelope, Envelope::Px4(_)) {
+                continue;
+            }
             if self.q_diag[i].len() != axis.states().len() {
                 return bad("q_diag needs one weight per subsystem state");
             }
@@ -151,6 +182,17 @@ impl Default for CascadeConfig {
             terminal_input_margin: [0.0, 0.0, 0.1, 0.0],
             shortcut: true,
             solver_time_fraction: Self::NO_TIME_LIMIT,
+            envelope: Envelope::Seed,
+        }
+    }
+}
+
+impl CascadeConfig {
+    /// The default tuning in the px4 envelope ([`EnvelopeConfig::default`]: PX4's defaults).
+    pub fn px4() -> Self {
+        Self {
+            envelope: Envelope::Px4(EnvelopeConfig::default()),
+            ..Self::default()
         }
     }
 }

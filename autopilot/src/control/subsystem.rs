@@ -18,12 +18,13 @@
 use super::active_set::ActiveSetSolver;
 use super::invariant::{lqr_constraint_set, maximal_invariant_set, InvariantSet};
 use super::lqr::dare;
-use super::polytope::{state_constraints, Polytope};
+use super::polytope::Polytope;
 use super::qp::{loop_settings, Qp, QpError, QpOutcome, Triplets};
 use super::target::TargetMap;
+use super::translational::{SubsystemModel, TranslationalLimits};
 use super::ControlError;
 use nalgebra::{DMatrix, DVector};
-use quad_model::{Axis, Params, Subsystem};
+use quad_model::Axis;
 
 /// Linear weight of the slacks (exact penalty), relative to the largest entry of the DARE P: the
 /// multipliers of the tilt and terminal rows scale with the cost, so a fixed weight would stop
@@ -51,6 +52,19 @@ pub struct SubsystemSetup {
     pub terminal_input_margin: f64,
     /// Clarabel time limit, s.
     pub time_limit_s: f64,
+    /// `Some`: this axis (x, y or z) is the px4 envelope's translational double integrator with
+    /// these bounds ([`SubsystemModel::translational`]); `None`: the seed's subsystem.
+    pub translational: Option<TranslationalLimits>,
+}
+
+impl SubsystemSetup {
+    /// The linear model and constraints this setup predicts with.
+    pub fn model(&self) -> SubsystemModel {
+        match &self.translational {
+            Some(lim) if self.axis != Axis::Yaw => SubsystemModel::translational(self.axis, lim),
+            _ => SubsystemModel::seed(self.axis),
+        }
+    }
 }
 
 /// How the last step's input was found.
@@ -92,7 +106,11 @@ pub struct SubsystemMpc {
     k: Vec<f64>,
     /// Terminal set in delta coordinates and how it was found.
     terminal: InvariantSet,
+    /// The soft state bound (tilt, or velocity for a translational axis).
     tilt: Option<(usize, f64, f64)>,
+    input_box: (f64, f64),
+    states: &'static [usize],
+    flat_chain: bool,
     targets: TargetMap,
     qp: Qp,
     active: Option<ActiveSetSolver>,
@@ -154,8 +172,8 @@ impl SubsystemMpc {
     /// Build the terminal ingredients and the QP (all allocation happens here).
     pub fn new(setup: &SubsystemSetup) -> Result<Self, ControlError> {
         let axis = setup.axis;
-        let sub = Subsystem::at_hover(&Params::nominal(), axis);
-        let (ad, bd) = sub.discrete(setup.ts_s);
+        let model = setup.model();
+        let (ad, bd) = model.discrete(setup.ts_s);
         let n = ad.nrows();
         if setup.q_diag.len() != n
             || setup.q_diag.iter().any(|&q| q.is_nan() || q < 0.0)
@@ -172,16 +190,17 @@ impl SubsystemMpc {
         if sol.residual > 1e-6 * sol.p.amax().max(1.0) {
             return Err(ControlError::Riccati(axis));
         }
-        let (lo, hi) = axis.input_box();
+        let (lo, hi) = model.input_box;
         let m = setup.terminal_input_margin;
         let input = Polytope::from_bounds(1, &[(0, lo + m, hi - m)]);
-        let cons = lqr_constraint_set(&state_constraints(axis), &input, &sol.k);
+        let state_cons = Polytope::from_bounds(n, model.state_bound.as_slice());
+        let cons = lqr_constraint_set(&state_cons, &input, &sol.k);
         let a_cl = &ad - &bd * &sol.k;
         let terminal = maximal_invariant_set(&a_cl, &cons, 500)
             .map_err(|e| ControlError::TerminalSet(axis, e))?;
-        let targets = TargetMap::new(axis, &ad, &bd, &sub.a, setup.ts_s)
+        let targets = TargetMap::new(&model, &ad, &bd, setup.ts_s)
             .ok_or_else(|| ControlError::Config(format!("{axis:?}: no steady-state target")))?;
-        let tilt = axis.state_bounds().first().copied();
+        let tilt = model.state_bound;
         let layout = layout(n, setup.horizon, tilt.is_some());
         let (p_upper, a_trip, q_vec, b_vec) = build_qp(
             &layout,
@@ -192,7 +211,7 @@ impl SubsystemMpc {
             &sol.p,
             &terminal.set,
             tilt,
-            axis.input_box(),
+            model.input_box,
         );
         let qp = Qp::new(
             layout.n_vars,
@@ -230,6 +249,9 @@ impl SubsystemMpc {
             k: sol.k.row(0).iter().copied().collect(),
             terminal,
             tilt,
+            input_box: model.input_box,
+            states: model.states,
+            flat_chain: model.flat_chain,
             targets,
             qp,
             active,
@@ -258,6 +280,28 @@ impl SubsystemMpc {
         &self.setup
     }
 
+    /// Indices of this subsystem's states in the 12-state vector (tracked output last; without
+    /// the leading jerk and acceleration of a [`Self::flat_chain`] model).
+    pub fn states(&self) -> &'static [usize] {
+        self.states
+    }
+
+    /// Number of states of the model.
+    pub fn n_states(&self) -> usize {
+        self.n
+    }
+
+    /// The first two states are the jerk and the acceleration, computed by the caller (the px4
+    /// envelope's x, y).
+    pub fn flat_chain(&self) -> bool {
+        self.flat_chain
+    }
+
+    /// The input box, in the input's units (rotor units, or m/s² for a translational axis).
+    pub fn input_box(&self) -> (f64, f64) {
+        self.input_box
+    }
+
     /// LQR gain row (u = -K x).
     pub fn lqr_gain(&self) -> &[f64] {
         &self.k
@@ -275,7 +319,7 @@ impl SubsystemMpc {
         self.targets.trajectory(r, d, &mut self.xr, &mut self.ur);
         self.reference_residuals(d);
         let n = self.n;
-        let (lo, hi) = self.setup.axis.input_box();
+        let (lo, hi) = self.input_box;
         if self.shortcut_enabled {
             let met = self.unconstrained(x0);
             let w_unc = self.ur[0] + self.ff[0] - dot_diff(&self.k, x0, &self.xr[..n]);
@@ -389,7 +433,7 @@ impl SubsystemMpc {
             }
         }
         // forward prediction of the deltas and the constraint check in absolute terms
-        let (lo, hi) = self.setup.axis.input_box();
+        let (lo, hi) = self.input_box;
         for ((p, x), r) in self.xpred[..n].iter_mut().zip(x0).zip(&self.xr[..n]) {
             *p = x - r;
         }
@@ -441,7 +485,7 @@ impl SubsystemMpc {
             *b = x - r;
         }
         self.b_vec[n..n + l.horizon * n].copy_from_slice(&self.resid);
-        let (lo, hi) = self.setup.axis.input_box();
+        let (lo, hi) = self.input_box;
         for k in 0..l.horizon {
             self.b_vec[l.row_u + 2 * k] = hi - self.ur[k];
             self.b_vec[l.row_u + 2 * k + 1] = self.ur[k] - lo;

@@ -14,8 +14,8 @@
 //! tilt limit); higher derivatives of a sampled path are noise, so the rate and input references
 //! stay at their steady values.
 
+use super::translational::SubsystemModel;
 use nalgebra::DMatrix;
-use quad_model::Axis;
 
 /// Build-time data of one subsystem's target computation.
 #[derive(Clone, Debug)]
@@ -33,14 +33,14 @@ pub struct TargetMap {
 }
 
 impl TargetMap {
-    /// `a`, `b` discrete; `a_cont` the continuous matrix (for the chain gains).
+    /// `a`, `b` the discrete model of `model` (its continuous matrix gives the chain gains).
     pub fn new(
-        axis: Axis,
+        model: &SubsystemModel,
         a: &DMatrix<f64>,
         b: &DMatrix<f64>,
-        a_cont: &DMatrix<f64>,
         ts_s: f64,
     ) -> Option<Self> {
+        let a_cont = &model.a;
         let n = a.nrows();
         let mut m = DMatrix::zeros(n + 1, n + 1);
         for r in 0..n {
@@ -49,18 +49,18 @@ impl TargetMap {
             }
             m[(r, n)] = b[(r, 0)];
         }
-        m[(n, axis.output_index())] = 1.0;
+        m[(n, model.output_index())] = 1.0;
         let inv = m.try_inverse()?;
         let chain_gain = (0..n)
             .map(|j| if j == 0 { 0.0 } else { a_cont[(j, j - 1)] })
             .collect();
-        let tilt_clip = axis.state_bounds().first().map(|&(_, _, hi)| 0.9 * hi);
+        let tilt_clip = model.tilt_clip;
         Some(Self {
             n,
             inv: inv.transpose().as_slice().to_vec(),
             b: b.column(0).iter().copied().collect(),
             chain_gain,
-            input_box: axis.input_box(),
+            input_box: model.input_box,
             tilt_clip,
             ts_s,
         })
@@ -100,6 +100,7 @@ impl TargetMap {
             xr[k * n + out - 1] = vel / self.chain_gain[out];
             // The acceleration needs three samples: a horizon of one move (two nodes) keeps the
             // steady tilt reference.
+            // (The px4 envelope's [j, a, v, p] has its acceleration at the tilt's place.)
             if let (Some(clip), true) = (self.tilt_clip, n >= 4 && nodes >= 3) {
                 let (lo, hi) = (
                     k.saturating_sub(1).min(nodes - 3),
@@ -116,12 +117,12 @@ impl TargetMap {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use quad_model::{Params, Subsystem};
+    use quad_model::Axis;
 
     fn map(axis: Axis) -> (TargetMap, DMatrix<f64>, DMatrix<f64>) {
-        let sub = Subsystem::at_hover(&Params::nominal(), axis);
-        let (a, b) = sub.discrete(0.1);
-        (TargetMap::new(axis, &a, &b, &sub.a, 0.1).unwrap(), a, b)
+        let model = SubsystemModel::seed(axis);
+        let (a, b) = model.discrete(0.1);
+        (TargetMap::new(&model, &a, &b, 0.1).unwrap(), a, b)
     }
 
     #[test]

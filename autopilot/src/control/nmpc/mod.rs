@@ -120,6 +120,29 @@ impl Default for NmpcConfig {
     }
 }
 
+impl NmpcConfig {
+    /// The px4 envelope: tilt from vertical within `tilt_max_rad` (`MPC_TILTMAX_AIR`) as the
+    /// soft box [`per_axis_tilt_limit_rad`] on roll and pitch, and the velocity reference taken
+    /// from the reference up to `vel_max_m_s` (`MPC_XY_VEL_MAX`) instead of the seed's 1 m/s.
+    /// The rotor inputs stay hard in [0, 1.5]; speeds are the planner's to limit, as in PX4
+    /// (its position controller clamps the velocity setpoint, our reference is that setpoint).
+    pub fn px4(tilt_max_rad: f64, vel_max_m_s: f64) -> Self {
+        Self {
+            tilt_limit_rad: Some(per_axis_tilt_limit_rad(tilt_max_rad)),
+            velocity_feedforward_max_m_s: Some(vel_max_m_s),
+            ..Self::default()
+        }
+    }
+}
+
+/// The roll / pitch box inscribed in the tilt cone: with `|roll|, |pitch| <= l` the tilt from
+/// vertical `acos(cos roll cos pitch)` stays within `tilt_max_rad` (`cos² l = cos tilt_max`):
+/// 32.8 degrees per axis for 45 degrees of tilt, 6.3 m/s² along one axis at hover thrust
+/// (PX4's `MPC_ACC_HOR_MAX` is 5). The box is linear, so the RTI keeps its fixed QP rows.
+pub fn per_axis_tilt_limit_rad(tilt_max_rad: f64) -> f64 {
+    tilt_max_rad.cos().max(0.0).sqrt().acos()
+}
+
 /// External disturbance in the prediction model, from the cascade's (or our) estimator.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Disturbance {

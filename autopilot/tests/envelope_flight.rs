@@ -1,0 +1,207 @@
+//! Both controllers in the px4 envelope on the nonlinear plant (1 kHz RK4, ZOH per period),
+//! issue 12's acceptance flights: velocity steps of 2 and 5 m/s, a 10 m position step, a 5 m/s
+//! square of 50 m legs; tilt within MPC_TILTMAX_AIR and rotor commands in [0, 1.5] throughout.
+//!
+//! The references are sim-flights' test references at PX4's default limits (trapezoids made
+//! jerk-limited, the square stopping at each corner), not the autopilot's planner: these tests
+//! judge the controllers alone.
+
+use autopilot::control::nmpc::{ControllerKind, NmpcConfig, Switcher, SwitcherConfig};
+use autopilot::control::{Cascade, CascadeConfig, EnvelopeConfig, RefPoint};
+use nalgebra::Vector3;
+use quad_model::{ix, State12};
+use sim_flights::envelope::{fly, hover_at, summary, velocity_step, Limits, Moves, Row, Summary};
+use sim_flights::Truth;
+
+const TS: f64 = 0.1;
+const ALT_M: f64 = 10.0;
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Kind {
+    Linear,
+    Nonlinear,
+}
+
+/// The px4 envelope's configuration of both controllers, offline (no solver time limit).
+fn config() -> SwitcherConfig {
+    let env = EnvelopeConfig::default();
+    SwitcherConfig {
+        cascade: CascadeConfig::px4(),
+        nmpc: NmpcConfig {
+            time_limit_s: None,
+            ..NmpcConfig::px4(env.tilt_max_rad, env.vel_xy_max_m_s)
+        },
+        initial: ControllerKind::Nonlinear,
+        ..SwitcherConfig::default()
+    }
+}
+
+/// Fly `reference` from hover at its start; returns the log and the NMPC's fallback count.
+fn flight(kind: Kind, seconds: f64, reference: impl Fn(f64) -> RefPoint) -> (Vec<Row>, u64) {
+    let start = hover_at(reference(0.0).pos_enu_m);
+    let mut plant = Truth::default().plant_at(start);
+    let periods = (seconds / TS).round() as usize;
+    let c = config();
+    match kind {
+        Kind::Linear => {
+            let mut cascade = Cascade::new(&c.cascade).unwrap();
+            cascade.reset(&start);
+            let n = c.cascade.horizon;
+            let log = fly(&mut plant, TS, n, periods, reference, |t, x, r| {
+                cascade.step(t, x, r).u
+            });
+            (log, 0)
+        }
+        Kind::Nonlinear => {
+            let mut sw = Switcher::new(&c).unwrap();
+            sw.rearm(&start);
+            let n = c.nmpc.horizon;
+            let log = fly(&mut plant, TS, n, periods, reference, |t, x, r| {
+                sw.step(t, x, r).u
+            });
+            (log, sw.stats().fallbacks)
+        }
+    }
+}
+
+/// Tilt within MPC_TILTMAX_AIR and rotor commands in [0, 1.5].
+fn assert_envelope(kind: Kind, what: &str, s: &Summary) {
+    let tilt_max = EnvelopeConfig::default().tilt_max_rad;
+    assert!(
+        s.tilt_max_rad <= tilt_max,
+        "{kind:?} {what}: tilt {:.1} deg over {:.0}",
+        s.tilt_max_rad.to_degrees(),
+        tilt_max.to_degrees()
+    );
+    assert!(
+        s.u_range.0 >= 0.0 && s.u_range.1 <= 1.5,
+        "{kind:?} {what}: rotor commands {:?}",
+        s.u_range
+    );
+}
+
+fn velocity(x: &State12) -> Vector3<f64> {
+    x.fixed_rows::<3>(ix::VX).into()
+}
+
+fn check_velocity_steps(kind: Kind) {
+    let start = Vector3::new(0.0, 0.0, ALT_M);
+    for (v, dir) in [
+        (2.0, Vector3::new(1.0, 0.0, 0.0)),
+        (5.0, Vector3::new(1.0, 0.0, 0.0)),
+        (5.0, Vector3::new(-0.6, 0.8, 0.0)),
+    ] {
+        let lim = Limits::PX4_XY.at_speed(v);
+        let seconds = v / lim.a_max + 10.0;
+        let (log, fallbacks) = flight(kind, seconds, |t| velocity_step(start, dir, lim, t));
+        let what = format!("{v} m/s along {dir:?}");
+        assert_envelope(kind, &what, &summary(&log, &[]));
+        // the last 3 s: the speed along the setpoint within 5 %, the altitude held
+        let tail = &log[log.len() - 30..];
+        for row in tail {
+            let along = velocity(&row.x).dot(&dir.normalize());
+            assert!(
+                (along - v).abs() <= 0.05 * v,
+                "{kind:?} {what}: {along:.3} m/s at {:.1} s",
+                row.t_s
+            );
+        }
+        let alt_err = log
+            .iter()
+            .map(|r| (r.x[ix::Z] - ALT_M).abs())
+            .fold(0.0, f64::max);
+        assert!(
+            alt_err < 0.5,
+            "{kind:?} {what}: altitude off by {alt_err:.2} m"
+        );
+        assert_eq!(fallbacks, 0, "{kind:?} {what}: NMPC fallbacks");
+    }
+}
+
+fn check_position_steps(kind: Kind) {
+    let start = Vector3::new(0.0, 0.0, ALT_M);
+    let vertical = Limits {
+        v_max: 3.0,
+        a_max: 4.0,
+        jerk: 4.0,
+    };
+    for (dir, lim) in [
+        (Vector3::new(10.0, 0.0, 0.0), Limits::PX4_XY),
+        (Vector3::new(0.0, 0.0, 10.0), vertical),
+    ] {
+        let moves = Moves::new(&[start, start + dir], lim, 0.0);
+        let seconds = moves.end_s() + 8.0;
+        let (log, fallbacks) = flight(kind, seconds, |t| moves.at(t));
+        let what = format!("10 m step {dir:?}");
+        assert_envelope(kind, &what, &summary(&log, moves.points()));
+        let unit = dir.normalize();
+        let travel = |r: &Row| (r.x.fixed_rows::<3>(ix::X) - start).dot(&unit);
+        let overshoot = log.iter().map(travel).fold(f64::MIN, f64::max) - 10.0;
+        assert!(
+            overshoot < 0.2,
+            "{kind:?} {what}: overshoot {overshoot:.3} m"
+        );
+        let last = travel(log.last().unwrap());
+        assert!(
+            (last - 10.0).abs() < 0.05,
+            "{kind:?} {what}: ends at {last:.3} m"
+        );
+        assert_eq!(fallbacks, 0, "{kind:?} {what}: NMPC fallbacks");
+    }
+}
+
+fn check_square(kind: Kind) {
+    let z = ALT_M;
+    let corners = [
+        Vector3::new(0.0, 0.0, z),
+        Vector3::new(50.0, 0.0, z),
+        Vector3::new(50.0, 50.0, z),
+        Vector3::new(0.0, 50.0, z),
+        Vector3::new(0.0, 0.0, z),
+    ];
+    let moves = Moves::new(&corners, Limits::PX4_XY, 0.0);
+    let (log, fallbacks) = flight(kind, moves.end_s() + 3.0, |t| moves.at(t));
+    let s = summary(&log, &corners);
+    assert_envelope(kind, "square", &s);
+    assert!(
+        s.path_error_max_m < 0.5,
+        "{kind:?} square: {:.3} m off the legs",
+        s.path_error_max_m
+    );
+    let top = log
+        .iter()
+        .map(|r| velocity(&r.x).xy().norm())
+        .fold(0.0, f64::max);
+    assert!(top > 4.75, "{kind:?} square: top speed {top:.2} m/s");
+    assert_eq!(fallbacks, 0, "{kind:?} square: NMPC fallbacks");
+}
+
+#[test]
+fn px4_envelope_linear_velocity_steps_reach_the_setpoint() {
+    check_velocity_steps(Kind::Linear);
+}
+
+#[test]
+fn px4_envelope_nonlinear_velocity_steps_reach_the_setpoint() {
+    check_velocity_steps(Kind::Nonlinear);
+}
+
+#[test]
+fn px4_envelope_linear_position_steps_do_not_overshoot() {
+    check_position_steps(Kind::Linear);
+}
+
+#[test]
+fn px4_envelope_nonlinear_position_steps_do_not_overshoot() {
+    check_position_steps(Kind::Nonlinear);
+}
+
+#[test]
+fn px4_envelope_linear_square_stays_on_the_legs() {
+    check_square(Kind::Linear);
+}
+
+#[test]
+fn px4_envelope_nonlinear_square_stays_on_the_legs() {
+    check_square(Kind::Nonlinear);
+}
