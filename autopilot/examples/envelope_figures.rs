@@ -6,7 +6,8 @@
 //!
 //! all on sim-flights' test references at PX4's default limits. Prints a markdown table.
 //!
-//! `cargo run --release -p autopilot --example envelope_figures [out_dir]` (default `docs/figures`).
+//! `cargo run -p autopilot --example envelope_figures [out_dir]` (default `docs/figures`; the dev
+//! profile is optimised).
 
 use autopilot::control::nmpc::{ControllerKind, NmpcConfig, Switcher, SwitcherConfig};
 use autopilot::control::{Cascade, CascadeConfig, EnvelopeConfig, RefPoint};
@@ -157,6 +158,18 @@ fn cases() -> Vec<Case> {
             reference: Box::new(move |t| square.at(t)),
         },
     ];
+    let wild = Limits {
+        v_max: 12.0,
+        a_max: 15.0,
+        jerk: 30.0,
+    };
+    let diagonal = Moves::new(&[start, start + Vector3::new(30.0, 30.0, 0.0)], wild, 0.0);
+    out.push(Case {
+        name: "aggressive_diagonal",
+        seconds: diagonal.end_s() + 10.0,
+        legs: diagonal.points().to_vec(),
+        reference: Box::new(move |t| diagonal.at(t)),
+    });
     for (name, v) in [("velocity_2ms", 2.0), ("velocity_5ms", 5.0)] {
         let lim = Limits::PX4_XY.at_speed(v);
         out.push(Case {
@@ -174,8 +187,11 @@ fn main() -> Result<(), Box<dyn Error>> {
         .nth(1)
         .map_or_else(|| PathBuf::from("docs/figures"), PathBuf::from);
     std::fs::create_dir_all(&out)?;
-    println!("| flight | controller | max tilt deg | rotor range | max off legs m | end error m | speed at end m/s |");
-    println!("|---|---|---|---|---|---|---|");
+    println!(
+        "| flight | controller | max tilt deg | rotor range | max off legs m | max lag m | \
+         max alt err m | end error m | speed at end m/s | 95 % of speed at s |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|---|");
     for case in cases() {
         let logs: Vec<_> = Ctl::ALL
             .iter()
@@ -186,18 +202,30 @@ fn main() -> Result<(), Box<dyn Error>> {
             let last = log.last().expect("flown");
             let p: Vector3<f64> = last.x.fixed_rows::<3>(ix::X).into();
             let v: Vector3<f64> = last.x.fixed_rows::<3>(ix::VX).into();
+            let alt = log
+                .iter()
+                .map(|r| (r.x[ix::Z] - r.reference.pos_enu_m[2]).abs())
+                .fold(0.0, f64::max);
+            let t95 = if case.legs.is_empty() {
+                log.iter()
+                    .find(|r| r.x[ix::VX] >= 0.95 * v.norm())
+                    .map_or("-".into(), |r| format!("{:.1}", r.t_s))
+            } else {
+                "-".to_string()
+            };
+            let off = if case.legs.is_empty() {
+                "-".to_string()
+            } else {
+                format!("{:.2}", s.path_error_max_m)
+            };
             println!(
-                "| {} | {} | {:.1} | {:.2} .. {:.2} | {} | {:.2} | {:.2} |",
+                "| {} | {} | {:.1} | {:.2} .. {:.2} | {off} | {:.2} | {alt:.3} | {:.2} | {:.2} | {t95} |",
                 case.name,
                 c.label(),
                 s.tilt_max_rad.to_degrees(),
                 s.u_range.0,
                 s.u_range.1,
-                if case.legs.is_empty() {
-                    "-".into()
-                } else {
-                    format!("{:.2}", s.path_error_max_m)
-                },
+                s.lag_max_m,
                 (p - last.reference.pos_enu_m).norm(),
                 v.norm()
             );

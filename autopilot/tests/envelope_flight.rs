@@ -176,6 +176,41 @@ fn check_square(kind: Kind) {
     assert_eq!(fallbacks, 0, "{kind:?} square: NMPC fallbacks");
 }
 
+/// A reference far beyond the envelope (12 m/s, 15 m/s², 30 m/s³ along a diagonal): the tilt
+/// limit and the rotor range must hold when they bind.
+fn check_aggressive(kind: Kind) {
+    let start = Vector3::new(0.0, 0.0, ALT_M);
+    let lim = Limits {
+        v_max: 12.0,
+        a_max: 15.0,
+        jerk: 30.0,
+    };
+    let moves = Moves::new(&[start, start + Vector3::new(30.0, 30.0, 0.0)], lim, 0.0);
+    let (log, _) = flight(kind, moves.end_s() + 10.0, |t| moves.at(t));
+    let s = summary(&log, moves.points());
+    assert_envelope(kind, "aggressive diagonal", &s);
+    assert!(
+        s.tilt_max_rad > 25f64.to_radians(),
+        "{kind:?}: the limits were not approached ({:.1} deg)",
+        s.tilt_max_rad.to_degrees()
+    );
+    let end: Vector3<f64> = log.last().unwrap().x.fixed_rows::<3>(ix::X).into();
+    assert!(
+        (end - moves.points()[1]).norm() < 0.1,
+        "{kind:?}: ends at {end}"
+    );
+}
+
+#[test]
+fn px4_envelope_linear_holds_the_tilt_limit_when_it_binds() {
+    check_aggressive(Kind::Linear);
+}
+
+#[test]
+fn px4_envelope_nonlinear_holds_the_tilt_limit_when_it_binds() {
+    check_aggressive(Kind::Nonlinear);
+}
+
 #[test]
 fn px4_envelope_linear_velocity_steps_reach_the_setpoint() {
     check_velocity_steps(Kind::Linear);

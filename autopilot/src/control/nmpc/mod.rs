@@ -122,18 +122,23 @@ impl Default for NmpcConfig {
 
 impl NmpcConfig {
     /// The px4 envelope: tilt from vertical within `tilt_max_rad` (`MPC_TILTMAX_AIR`) as the
-    /// soft box [`per_axis_tilt_limit_rad`] on roll and pitch, and the velocity reference taken
+    /// soft box [`per_axis_tilt_limit_rad`] on roll and pitch (with [`PX4_TILT_MARGIN_RAD`]), and the velocity reference taken
     /// from the reference up to `vel_max_m_s` (`MPC_XY_VEL_MAX`) instead of the seed's 1 m/s.
     /// The rotor inputs stay hard in [0, 1.5]; speeds are the planner's to limit, as in PX4
     /// (its position controller clamps the velocity setpoint, our reference is that setpoint).
     pub fn px4(tilt_max_rad: f64, vel_max_m_s: f64) -> Self {
         Self {
-            tilt_limit_rad: Some(per_axis_tilt_limit_rad(tilt_max_rad)),
+            tilt_limit_rad: Some(per_axis_tilt_limit_rad(tilt_max_rad - PX4_TILT_MARGIN_RAD)),
             velocity_feedforward_max_m_s: Some(vel_max_m_s),
             ..Self::default()
         }
     }
 }
+
+/// Room under `MPC_TILTMAX_AIR` for what the node constraints do not see: the tilt between the
+/// nodes (the plant runs at 1 kHz, the nodes are 0.1 s apart) and the RTI's linearisation. At
+/// the full limit an aggressive diagonal step tilted 45.1 degrees (envelope_flight).
+pub const PX4_TILT_MARGIN_RAD: f64 = 0.05;
 
 /// The roll / pitch box inscribed in the tilt cone: with `|roll|, |pitch| <= l` the tilt from
 /// vertical `acos(cos roll cos pitch)` stays within `tilt_max_rad` (`cos² l = cos tilt_max`):
