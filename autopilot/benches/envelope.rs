@@ -11,7 +11,7 @@
 #![allow(clippy::disallowed_methods, clippy::disallowed_types)]
 
 use autopilot::control::nmpc::{Disturbance, Nmpc, NmpcConfig};
-use autopilot::control::{Cascade, CascadeConfig, EnvelopeConfig, RefPoint};
+use autopilot::control::{Cascade, CascadeConfig, RefPoint};
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::Vector3;
 use quad_model::State12;
@@ -63,11 +63,7 @@ fn square() -> Moves {
 }
 
 fn px4_nmpc_config() -> NmpcConfig {
-    let env = EnvelopeConfig::default();
-    NmpcConfig {
-        time_limit_s: None,
-        ..NmpcConfig::px4(env.tilt_max_rad, env.vel_xy_max_m_s)
-    }
+    sim_flights::envelope::px4_switcher_config().nmpc
 }
 
 /// Every controller with its recording: (name, step closure).

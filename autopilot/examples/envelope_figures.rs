@@ -9,13 +9,15 @@
 //! `cargo run -p autopilot --example envelope_figures [out_dir]` (default `docs/figures`; the dev
 //! profile is optimised).
 
-use autopilot::control::nmpc::{ControllerKind, NmpcConfig, Switcher, SwitcherConfig};
-use autopilot::control::{Cascade, CascadeConfig, EnvelopeConfig, RefPoint};
+use autopilot::control::nmpc::Switcher;
+use autopilot::control::{Cascade, CascadeConfig, RefPoint};
 use nalgebra::Vector3;
 use plotters::prelude::RGBColor;
 use quad_model::ix;
 use quad_plots::{render, Chart, Figure, Series};
-use sim_flights::envelope::{fly, hover_at, summary, velocity_step, Limits, Moves, Row};
+use sim_flights::envelope::{
+    fly, hover_at, px4_switcher_config, summary, velocity_step, Limits, Moves, Row,
+};
 use sim_flights::Truth;
 use std::error::Error;
 use std::path::{Path, PathBuf};
@@ -54,7 +56,6 @@ fn fly_with(ctl: Ctl, seconds: f64, reference: &dyn Fn(f64) -> RefPoint) -> Vec<
     let start = hover_at(reference(0.0).pos_enu_m);
     let mut plant = Truth::default().plant_at(start);
     let periods = (seconds / TS).round() as usize;
-    let env = EnvelopeConfig::default();
     match ctl {
         Ctl::Seed | Ctl::Px4Linear => {
             let config = match ctl {
@@ -73,15 +74,7 @@ fn fly_with(ctl: Ctl, seconds: f64, reference: &dyn Fn(f64) -> RefPoint) -> Vec<
             )
         }
         Ctl::Px4Nmpc => {
-            let config = SwitcherConfig {
-                cascade: CascadeConfig::px4(),
-                nmpc: NmpcConfig {
-                    time_limit_s: None,
-                    ..NmpcConfig::px4(env.tilt_max_rad, env.vel_xy_max_m_s)
-                },
-                initial: ControllerKind::Nonlinear,
-                ..SwitcherConfig::default()
-            };
+            let config = px4_switcher_config();
             let mut sw = Switcher::new(&config).expect("switcher");
             sw.rearm(&start);
             fly(

@@ -6,11 +6,13 @@
 //! jerk-limited, the square stopping at each corner), not the autopilot's planner: these tests
 //! judge the controllers alone.
 
-use autopilot::control::nmpc::{ControllerKind, NmpcConfig, Switcher, SwitcherConfig};
-use autopilot::control::{Cascade, CascadeConfig, EnvelopeConfig, RefPoint};
+use autopilot::control::nmpc::Switcher;
+use autopilot::control::{Cascade, EnvelopeConfig, RefPoint};
 use nalgebra::Vector3;
 use quad_model::{ix, State12};
-use sim_flights::envelope::{fly, hover_at, summary, velocity_step, Limits, Moves, Row, Summary};
+use sim_flights::envelope::{
+    fly, hover_at, px4_switcher_config, summary, velocity_step, Limits, Moves, Row, Summary,
+};
 use sim_flights::Truth;
 
 const TS: f64 = 0.1;
@@ -22,26 +24,12 @@ enum Kind {
     Nonlinear,
 }
 
-/// The px4 envelope's configuration of both controllers, offline (no solver time limit).
-fn config() -> SwitcherConfig {
-    let env = EnvelopeConfig::default();
-    SwitcherConfig {
-        cascade: CascadeConfig::px4(),
-        nmpc: NmpcConfig {
-            time_limit_s: None,
-            ..NmpcConfig::px4(env.tilt_max_rad, env.vel_xy_max_m_s)
-        },
-        initial: ControllerKind::Nonlinear,
-        ..SwitcherConfig::default()
-    }
-}
-
 /// Fly `reference` from hover at its start; returns the log and the NMPC's fallback count.
 fn flight(kind: Kind, seconds: f64, reference: impl Fn(f64) -> RefPoint) -> (Vec<Row>, u64) {
     let start = hover_at(reference(0.0).pos_enu_m);
     let mut plant = Truth::default().plant_at(start);
     let periods = (seconds / TS).round() as usize;
-    let c = config();
+    let c = px4_switcher_config();
     match kind {
         Kind::Linear => {
             let mut cascade = Cascade::new(&c.cascade).unwrap();

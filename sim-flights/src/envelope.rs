@@ -11,9 +11,26 @@
 
 use crate::Plant;
 use autopilot::control::envelope::tilt_rad;
-use autopilot::control::RefPoint;
+use autopilot::control::nmpc::{ControllerKind, NmpcConfig, SwitcherConfig};
+use autopilot::control::{CascadeConfig, EnvelopeConfig, RefPoint};
 use nalgebra::Vector3;
 use quad_model::{ix, Input4, State12};
+
+/// Both controllers in the px4 envelope (PX4's defaults) for offline flights: no solver time
+/// limit, so a loaded machine cannot change the outcome; the NMPC selected, the cascade its
+/// fallback.
+pub fn px4_switcher_config() -> SwitcherConfig {
+    let env = EnvelopeConfig::default();
+    SwitcherConfig {
+        cascade: CascadeConfig::px4(),
+        nmpc: NmpcConfig {
+            time_limit_s: None,
+            ..NmpcConfig::px4(env.tilt_max_rad, env.vel_xy_max_m_s)
+        },
+        initial: ControllerKind::Nonlinear,
+        ..SwitcherConfig::default()
+    }
+}
 
 /// Speed, acceleration and jerk limits of a test reference.
 #[derive(Clone, Copy, Debug, PartialEq)]

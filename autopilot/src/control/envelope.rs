@@ -319,6 +319,30 @@ mod tests {
     }
 
     #[test]
+    fn the_px4_cascade_builds_with_terminal_sets_and_bad_limits_are_refused() {
+        let c = crate::control::Cascade::new(&crate::control::CascadeConfig::px4()).unwrap();
+        for axis in Axis::ALL {
+            let set = &c.subsystem(axis).terminal_set().set;
+            assert!(set.n_rows() > 0, "{axis:?}: no terminal set");
+        }
+        assert_eq!(c.subsystem(Axis::X).n_states(), 4);
+        assert_eq!(c.subsystem(Axis::Z).n_states(), 2);
+        let ok = EnvelopeConfig::default();
+        assert!(ok.validate().is_ok());
+        let mut tilt = ok.clone();
+        tilt.tilt_max_rad = 0.0;
+        let mut down = ok.clone();
+        down.accel_down_max_m_s2 = 9.0;
+        let mut margin = ok.clone();
+        margin.z_terminal_margin_m_s2 = 3.0;
+        let mut weight = ok.clone();
+        weight.q_xy[3] = 0.0;
+        for bad in [tilt, down, margin, weight] {
+            assert!(bad.validate().is_err(), "{bad:?}");
+        }
+    }
+
+    #[test]
     fn level_hover_commands_the_hover_input() {
         let mut tv = ThrustVectoring::new(&EnvelopeConfig::default());
         let u = tv.allocate(&State12::zeros(), [0.0; 2], 0.0, 0.0, 0.0);
