@@ -125,6 +125,7 @@ fn check_position_steps(kind: Kind) {
         let unit = dir.normalize();
         let travel = |r: &Row| (r.x.fixed_rows::<3>(ix::X) - start).dot(&unit);
         let overshoot = log.iter().map(travel).fold(f64::MIN, f64::max) - 10.0;
+        println!("{kind:?} {what}: overshoot {overshoot:.3} m");
         assert!(
             overshoot < 0.2,
             "{kind:?} {what}: overshoot {overshoot:.3} m"
@@ -151,6 +152,7 @@ fn check_square(kind: Kind) {
     let (log, fallbacks) = flight(kind, moves.end_s() + 3.0, |t| moves.at(t));
     let s = summary(&log, &corners);
     assert_envelope(kind, "square", &s);
+    println!("{kind:?} square: {:.3} m off the legs", s.path_error_max_m);
     assert!(
         s.path_error_max_m < 0.5,
         "{kind:?} square: {:.3} m off the legs",

@@ -84,7 +84,7 @@ impl Default for EnvelopeConfig {
             q_z: [4.0, 10.0],
             r_z: 1.0,
             z_terminal_margin_m_s2: 1.0,
-            attitude_input_max: 0.5,
+            attitude_input_max: 0.6,
         }
     }
 }
@@ -98,7 +98,7 @@ impl EnvelopeConfig {
     }
 
     /// Largest |snap| the x and y MPCs plan, m/s⁴: what `attitude_input_max` gives level at the
-    /// lowest vertical specific force (3.8 m/s⁴ by default; more at tilt, where the same moment
+    /// lowest vertical specific force (4.6 m/s⁴ by default; more at tilt, where the same moment
     /// turns the thrust direction faster in `tan`).
     pub fn snap_max_m_s4(&self, params: &Params) -> f64 {
         let b = Subsystem::at_hover(params, Axis::X).b[(0, 0)].abs();
