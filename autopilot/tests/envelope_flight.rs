@@ -230,3 +230,51 @@ fn px4_envelope_linear_square_stays_on_the_legs() {
 fn px4_envelope_nonlinear_square_stays_on_the_legs() {
     check_square(Kind::Nonlinear);
 }
+
+/// Offset-free z in the px4 envelope: 1.5 kg of payload the controller does not know about is
+/// estimated (the z observer's acceleration disturbance as extra mass) and the altitude held
+/// through a 5 m/s move.
+#[test]
+fn px4_envelope_linear_estimates_a_payload_and_holds_the_altitude() {
+    let start = Vector3::new(0.0, 0.0, ALT_M);
+    let moves = Moves::new(
+        &[start, start + Vector3::new(20.0, 0.0, 0.0)],
+        Limits::PX4_XY,
+        0.0,
+    );
+    let truth = Truth {
+        params: quad_model::Params::nominal().with_payload(1.5),
+        ..Truth::default()
+    };
+    let x0 = hover_at(start);
+    let mut plant = truth.plant_at(x0);
+    let config = px4_switcher_config().cascade;
+    let mut cascade = Cascade::new(&config).unwrap();
+    cascade.reset(&x0);
+    let periods = ((moves.end_s() + 10.0) / TS) as usize;
+    let log = fly(
+        &mut plant,
+        TS,
+        config.horizon,
+        periods,
+        |t| moves.at(t),
+        |t, x, r| cascade.step(t, x, r).u,
+    );
+    let s = summary(&log, moves.points());
+    assert_envelope(Kind::Linear, "payload", &s);
+    let mass = cascade.diagnostics().extra_mass_kg.unwrap();
+    assert!(
+        (mass - 1.5).abs() < 0.05,
+        "extra mass estimate {mass:.3} kg"
+    );
+    let tail = &log[log.len() - 30..];
+    let alt = tail
+        .iter()
+        .map(|r| (r.x[ix::Z] - ALT_M).abs())
+        .fold(0.0, f64::max);
+    assert!(alt < 0.01, "altitude off by {alt:.3} m at the end");
+    println!(
+        "payload: {mass:.3} kg estimated, {:.3} m off the legs",
+        s.path_error_max_m
+    );
+}

@@ -264,11 +264,12 @@ impl ThrustVectoring {
     }
 }
 
-/// Extra mass equivalent to a vertical acceleration disturbance `d` (m/s²), kg: the nominal
-/// thrust lifts `m g = (m + Δm)(g + d)`.
+/// Extra mass equivalent to a vertical acceleration disturbance `d` (m/s²), kg. The observer's
+/// `d` is what the vehicle accelerates beyond the command `w`; holding altitude the command is
+/// `w = -d` with the nominal thrust `m (g + w)`, which lifts `m + Δm` when `m (g - d) = (m + Δm) g`:
+/// `Δm = -m d / g` (the seed's rotor-unit formula, in acceleration units).
 pub fn extra_mass_from_accel_kg(d_m_s2: f64, params: &Params) -> f64 {
-    let g = params.g_m_s2;
-    params.mass_kg * (g / (g + d_m_s2).max(0.1 * g) - 1.0)
+    -params.mass_kg * d_m_s2 / params.g_m_s2
 }
 
 /// Total tilt from vertical of an attitude in the model's Euler angles, rad.
@@ -353,8 +354,8 @@ mod tests {
     #[test]
     fn extra_mass_inverts_the_disturbance_of_a_payload() {
         let p = Params::nominal();
-        // 2 kg more: nominal thrust m g on m + 2 gives g + d = m g / (m + 2)
-        let d = p.mass_kg * p.g_m_s2 / (p.mass_kg + 2.0) - p.g_m_s2;
+        // 2 kg more, held: m (g - d) = (m + 2) g
+        let d = -2.0 * p.g_m_s2 / p.mass_kg;
         assert!((extra_mass_from_accel_kg(d, &p) - 2.0).abs() < 1e-12);
     }
 }
