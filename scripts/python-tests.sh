@@ -19,10 +19,11 @@ root=$(pwd)
 
 # The dev profile is optimised (and is what `cargo test --workspace` already built).
 if [ "${MPC_SITL_NO_BUILD:-0}" != 1 ]; then
-    cargo build --bins -p sitl-plant -p autopilot
+    cargo build --bins -p sitl-plant -p autopilot -p mpc-sitl
 fi
 export MPC_SITL_BIN_DIR=${MPC_SITL_BIN_DIR:-$root/target/debug}
 export MPC_SITL_GRPC_PYTHON=$root/.venv-grpc/bin/python
+[ -x "$root/.venv-ray/bin/python" ] && export MPC_SITL_RAY_PYTHON=$root/.venv-ray/bin/python
 # We just built the binaries: a flight test must not turn into a skip because they lack the contract.
 export MPC_SITL_REQUIRE_BINARIES=${MPC_SITL_REQUIRE_BINARIES:-1}
 

@@ -3,6 +3,8 @@
 #   .venv       mavsdk 4 (native), mavsdk-grpc, pymavlink, MAVProxy (console), matplotlib, pytest
 #   .venv-grpc  the classic gRPC API under its old import name (mavsdk==3.x), for unmodified old
 #               scripts: mavsdk 4 took over the `mavsdk` import name, so it cannot share a venv.
+#   .venv-ray   ray, for gcs-scripts/campaign_ray.py and its test (~285 MB, ~21 s to install;
+#               MPC_SITL_NO_RAY=1 skips it and the Ray test skips with the reason).
 # Installed with `pip install --no-deps`: every dependency is pinned in the requirements files.
 # Idempotent: a venv whose requirements did not change is reused.
 set -euo pipefail
@@ -35,3 +37,6 @@ venv() {
 }
 venv .venv gcs-scripts/requirements.txt gcs-scripts/requirements-mavproxy.txt
 venv .venv-grpc gcs-scripts/requirements-grpc.txt
+if [ "${MPC_SITL_NO_RAY:-0}" != 1 ]; then
+    venv .venv-ray gcs-scripts/requirements-ray.txt
+fi

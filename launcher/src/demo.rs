@@ -6,11 +6,11 @@ use crate::flight::{fly, FlightOptions, FlightRecord};
 use crate::mission_file;
 use crate::summary::{path_metrics, PathMetrics};
 use crate::truth;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 
 /// Which position controller flies.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Controller {
     /// The four decoupled linear MPCs (x, y, z, yaw).
@@ -64,7 +64,7 @@ pub struct DemoArgs {
 }
 
 /// The summary the demo prints and writes as JSON (snake_case keys named after the quantities).
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct DemoSummary {
     /// Which controller flew.
     pub controller: Controller,

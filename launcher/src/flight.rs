@@ -103,11 +103,15 @@ fn to_wire(items: &[MissionItem]) -> Result<Vec<Item>, FlightError> {
         .collect()
 }
 
-fn named_value(msg: &MavMessage) -> Option<(String, f64)> {
+/// A NAMED_VALUE_FLOAT's name, value and vehicle time (its own time_boot_ms, s): the time it was
+/// sent, not when we read it, so a lockstep flight's samples are the same on every run.
+fn named_value(msg: &MavMessage) -> Option<(String, f64, f64)> {
     match msg {
-        MavMessage::NAMED_VALUE_FLOAT(n) => {
-            Some((sitl_harness::client::text_of(&n.name), n.value as f64))
-        }
+        MavMessage::NAMED_VALUE_FLOAT(n) => Some((
+            sitl_harness::client::text_of(&n.name),
+            n.value as f64,
+            n.time_boot_ms as f64 * 1e-3,
+        )),
         _ => None,
     }
 }
@@ -209,10 +213,10 @@ pub async fn fly_on(
                     MavMessage::HEARTBEAT(h) if airborne && h.base_mode.bits() & 128 == 0 => break,
                     _ => {}
                 }
-                if let Some((name, v)) = named_value(&m.msg) {
+                if let Some((name, v, sent_s)) = named_value(&m.msg) {
                     match name.as_str() {
                         "MPC_SOLVUS" => rec.solve_us.push(v),
-                        "MPC_MASS" if v.is_finite() => rec.mass_est_kg.push((now_s, v)),
+                        "MPC_MASS" if v.is_finite() => rec.mass_est_kg.push((sent_s, v)),
                         "MPC_SOFT" => rec.softened = Some(v),
                         "MPC_FALLBK" => rec.fallbacks = Some(v),
                         _ => {}

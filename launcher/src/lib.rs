@@ -3,7 +3,7 @@
 //! `mpc-sitl autopilot ...`, so one `cargo run` builds and runs everything.
 //!
 //! # Layout
-//! - [`demo`], [`sim`], [`bench`]: the three subcommands; [`flight`]: one mission flight through the
+//! - [`demo`], [`sim`], [`bench`], [`campaign`]: the subcommands; [`flight`]: one mission flight through the
 //!   real processes, shared by the demo and the benchmark.
 //! - [`mission_file`]: QGC `.plan` and WPL 110 `.waypoints` files, and the built-in letters mission.
 //! - [`plot`]: the demo PNG (top view and altitude), with the embedded font.
@@ -11,7 +11,9 @@
 //! - [`truth`]: reading the plant's truth log.
 
 pub mod bench;
+pub mod campaign;
 pub mod demo;
+pub mod fleet_bench;
 pub mod flight;
 pub mod mission_file;
 pub mod plot;

@@ -1,7 +1,7 @@
 //! `mpc-sitl`: `demo`, `sim`, `bench`, and the two processes (`plant`, `autopilot`) it re-executes.
 
 use clap::{Parser, Subcommand};
-use mpc_sitl::{bench, demo, sim};
+use mpc_sitl::{bench, campaign, demo, fleet_bench, sim};
 use std::process::ExitCode;
 
 /// MAVLink SITL quadcopter with an MPC autopilot.
@@ -20,6 +20,11 @@ enum Cmd {
     Sim(sim::SimArgs),
     /// Whole-flight benchmark: fly the letters N times, report speed-up and solver times.
     Bench(bench::BenchArgs),
+    /// Monte Carlo campaign: many lockstep flights under sampled disturbances, a table and figures.
+    Campaign(campaign::CampaignArgs),
+    /// Fleet capacity: N vehicles fly missions at once in real time; per-vehicle real-time
+    /// factor, heartbeat gaps, mission quality, CPU and memory.
+    FleetBench(fleet_bench::FleetBenchArgs),
     /// The plant process (`sitl-plant`); arguments as `sitl-plant --help`.
     #[command(disable_help_flag = true)]
     Plant {
@@ -67,6 +72,8 @@ fn main() -> ExitCode {
         )),
         Cmd::Demo(a) => report(runtime().block_on(demo::run(program, a)).map(|_| ())),
         Cmd::Bench(a) => report(runtime().block_on(bench::run(program, a)).map(|_| ())),
+        Cmd::Campaign(a) => report(runtime().block_on(campaign::run(program, a))),
+        Cmd::FleetBench(a) => report(runtime().block_on(fleet_bench::run(program, a)).map(|_| ())),
         Cmd::Sim(a) => report(runtime().block_on(sim::run(program, a))),
     }
 }

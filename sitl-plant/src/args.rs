@@ -1,10 +1,11 @@
 //! Command-line options (also the launcher's `mpc-sitl plant ...`).
 
-use crate::disturbance::{Change, Schedule};
+use crate::disturbance::{Change, Gust, Schedule};
 use crate::noise::NoiseStd;
 use clap::Parser;
 use nalgebra::Vector3;
 use quad_model::geo::GeoPoint;
+use quad_model::Params;
 use std::net::SocketAddr;
 use std::path::PathBuf;
 
@@ -47,6 +48,24 @@ pub struct Args {
     /// Simulated time at which the rotor bias starts, s.
     #[arg(long, default_value_t = 0.0)]
     pub bias_at: f64,
+    /// Per-rotor input offsets u1,u2,u3,u4 added before the clip (an imbalance), from --bias-at.
+    #[arg(long, value_parser = parse_vec4, allow_hyphen_values = true)]
+    pub rotor_offsets: Option<[f64; 4]>,
+    /// Truth mass = nominal mass x this (model mismatch: the autopilot keeps the nominal model).
+    #[arg(long, default_value_t = 1.0)]
+    pub mass_scale: f64,
+    /// Truth inertia = nominal inertia x this (model mismatch).
+    #[arg(long, default_value_t = 1.0)]
+    pub inertia_scale: f64,
+    /// Gusts: stationary standard deviation of a Gauss-Markov force on each ENU axis, N (0 = off).
+    #[arg(long, default_value_t = 0.0)]
+    pub gust_std_n: f64,
+    /// Gusts: correlation time, s.
+    #[arg(long, default_value_t = 2.0)]
+    pub gust_tau_s: f64,
+    /// Gusts: seed of their generator (ChaCha8).
+    #[arg(long, default_value_t = 0)]
+    pub gust_seed: u64,
     /// Constant wind force as E,N,U in newtons (world frame), from --wind-at.
     #[arg(long, value_parser = parse_vec3, default_value = "0,0,0", allow_hyphen_values = true)]
     pub wind_n: Vector3<f64>,
@@ -125,7 +144,23 @@ impl Args {
         if self.wind_n != Vector3::zeros() {
             s = s.at(self.wind_at, Change::Wind(self.wind_n));
         }
+        if let Some(o) = self.rotor_offsets {
+            s = s.at(self.bias_at, Change::RotorOffsets(o.into()));
+        }
         s
+    }
+
+    /// The truth vehicle: the nominal one with the mass and inertia scaled.
+    pub fn truth_params(&self) -> Params {
+        let mut p = Params::nominal();
+        p.mass_kg *= self.mass_scale;
+        p.inertia_kg_m2 *= self.inertia_scale;
+        p
+    }
+
+    /// The gust process, if switched on.
+    pub fn gust(&self) -> Option<Gust> {
+        (self.gust_std_n > 0.0).then(|| Gust::new(self.gust_std_n, self.gust_tau_s, self.gust_seed))
     }
 
     /// The reported-state noise.
@@ -165,6 +200,7 @@ impl Args {
             ("--payload-at", self.payload_at),
             ("--bias-at", self.bias_at),
             ("--wind-at", self.wind_at),
+            ("--gust-std-n", self.gust_std_n),
         ] {
             if !non_negative(v) {
                 return Err(format!("{name} must be finite and >= 0, got {v}"));
@@ -172,6 +208,21 @@ impl Args {
         }
         if !self.bias.is_finite() || self.wind_n.iter().any(|v| !v.is_finite()) {
             return Err("--bias and --wind-n must be finite".into());
+        }
+        for (name, v) in [
+            ("--mass-scale", self.mass_scale),
+            ("--inertia-scale", self.inertia_scale),
+            ("--gust-tau-s", self.gust_tau_s),
+        ] {
+            if !positive(v) {
+                return Err(format!("{name} must be finite and > 0, got {v}"));
+            }
+        }
+        if self
+            .rotor_offsets
+            .is_some_and(|o| o.iter().any(|v| !v.is_finite()))
+        {
+            return Err("--rotor-offsets must be finite".into());
         }
         if let Some(d) = self.duration_s {
             if !non_negative(d) {
@@ -219,6 +270,15 @@ fn parse_home(s: &str) -> Result<GeoPoint, String> {
         lon_deg,
         alt_amsl_m: alt_m,
     })
+}
+
+fn parse_vec4(s: &str) -> Result<[f64; 4], String> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|p| p.trim().parse::<f64>().map_err(|e| format!("{p:?}: {e}")))
+        .collect::<Result<_, _>>()?;
+    v.try_into()
+        .map_err(|_| format!("expected four comma-separated numbers, got {s:?}"))
 }
 
 fn parse_vec3(s: &str) -> Result<Vector3<f64>, String> {

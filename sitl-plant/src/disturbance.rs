@@ -2,6 +2,9 @@
 
 use nalgebra::Vector3;
 use quad_model::Input4;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
 
 /// The disturbances in effect at one instant.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -72,8 +75,64 @@ impl Schedule {
     }
 }
 
+/// Gusts: a seeded first-order Gauss-Markov force added to the wind, independently on each ENU
+/// axis, with stationary standard deviation `std_n` and correlation time `tau_s`. Updated once per
+/// control period, so a run is the same for the same seed and period.
+#[derive(Clone, Debug)]
+pub struct Gust {
+    std_n: f64,
+    tau_s: f64,
+    rng: ChaCha8Rng,
+    force_enu_n: Vector3<f64>,
+}
+
+impl Gust {
+    /// A gust process starting at zero force.
+    pub fn new(std_n: f64, tau_s: f64, seed: u64) -> Self {
+        Self {
+            std_n,
+            tau_s,
+            rng: ChaCha8Rng::seed_from_u64(seed),
+            force_enu_n: Vector3::zeros(),
+        }
+    }
+
+    /// The gust force in effect, world ENU, N.
+    pub fn force_enu_n(&self) -> Vector3<f64> {
+        self.force_enu_n
+    }
+
+    /// Advance by `dt_s`: f <- a f + std sqrt(1 - a^2) w, a = exp(-dt / tau), w unit normal.
+    pub fn advance(&mut self, dt_s: f64) {
+        let a = (-dt_s / self.tau_s).exp();
+        let k = self.std_n * (1.0 - a * a).sqrt();
+        for i in 0..3 {
+            let w: f64 = StandardNormal.sample(&mut self.rng);
+            self.force_enu_n[i] = a * self.force_enu_n[i] + k * w;
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn gusts_are_seeded_and_have_the_asked_spread() {
+        let run = |seed| {
+            let mut g = Gust::new(2.0, 1.0, seed);
+            (0..20_000)
+                .map(|_| {
+                    g.advance(0.01);
+                    g.force_enu_n()[0]
+                })
+                .collect::<Vec<f64>>()
+        };
+        assert_eq!(run(7), run(7));
+        assert_ne!(run(7), run(8));
+        let v = run(7);
+        let var = v.iter().map(|f| f * f).sum::<f64>() / v.len() as f64;
+        assert!((var.sqrt() - 2.0).abs() < 0.6, "std {}", var.sqrt());
+    }
+
     use super::*;
 
     #[test]

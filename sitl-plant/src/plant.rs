@@ -3,7 +3,7 @@
 //! No sockets, no clocks, no unseeded randomness: `Plant::step` is a function of its inputs, which
 //! is what makes a lockstep run over UDP bit-for-bit reproducible.
 
-use crate::disturbance::{Disturbances, Schedule};
+use crate::disturbance::{Disturbances, Gust, Schedule};
 use nalgebra::Vector3;
 use quad_model::dynamics::{clip_input, rk4_step};
 use quad_model::{ix, Input4, Params, State12};
@@ -18,6 +18,7 @@ pub struct Plant {
     substep_s: f64,
     disturbances: Disturbances,
     schedule: Schedule,
+    gust: Option<Gust>,
 }
 
 impl Plant {
@@ -31,6 +32,7 @@ impl Plant {
             substep_s: 1.0 / rate_hz,
             disturbances: Disturbances::default(),
             schedule,
+            gust: None,
         };
         plant.schedule.apply_due(0.0, &mut plant.disturbances);
         plant
@@ -44,6 +46,21 @@ impl Plant {
             self.rest();
         }
         self
+    }
+
+    /// Add gusts to the wind (updated at the start of every `step`).
+    pub fn with_gust(mut self, gust: Gust) -> Self {
+        self.gust = Some(gust);
+        self
+    }
+
+    /// Wind plus gust in effect, world ENU, N.
+    fn external_force_enu_n(&self) -> Vector3<f64> {
+        self.disturbances.wind_enu_n
+            + self
+                .gust
+                .as_ref()
+                .map_or(Vector3::zeros(), Gust::force_enu_n)
     }
 
     /// True state (ENU, model layout).
@@ -97,7 +114,7 @@ impl Plant {
             &p,
             &self.x,
             &self.disturbed(u),
-            &self.disturbances.wind_enu_n,
+            &self.external_force_enu_n(),
         );
         dx.fixed_rows::<3>(ix::VX).into()
     }
@@ -108,6 +125,9 @@ impl Plant {
     /// at the first sub-step that starts at or after their time.
     pub fn step(&mut self, u: &Input4, period_s: f64) {
         let t_end = self.t_s + period_s;
+        if let Some(g) = &mut self.gust {
+            g.advance(period_s);
+        }
         // A tolerance keeps float round-off from adding a sliver sub-step at the end of a period.
         while self.t_s < t_end - 1e-12 {
             self.schedule.apply_due(self.t_s, &mut self.disturbances);
@@ -121,7 +141,7 @@ impl Plant {
     fn substep(&mut self, u: &Input4, dt: f64) {
         let p = self.params.with_payload(self.disturbances.extra_mass_kg);
         let u_biased = self.disturbed(u);
-        let wind = self.disturbances.wind_enu_n;
+        let wind = self.external_force_enu_n();
         if self.landed {
             // Level on the ground, so the thrust points straight up.
             let lift_n = clip_input(&p, &u_biased).sum() * p.k_f_n + wind[2];

@@ -10,7 +10,7 @@ use crate::plant::Plant;
 use crate::Args;
 use mavlink::dialects::common::MavMessage;
 use mavlink::MavHeader;
-use quad_model::{Input4, Params};
+use quad_model::Input4;
 use std::net::SocketAddr;
 
 /// What one inbound link message meant.
@@ -45,7 +45,10 @@ pub struct Sim {
 impl Sim {
     /// A run as configured by `args` (validated).
     pub fn new(args: &Args) -> Self {
-        let plant = Plant::new(Params::nominal(), args.rate_hz, args.schedule());
+        let mut plant = Plant::new(args.truth_params(), args.rate_hz, args.schedule());
+        if let Some(g) = args.gust() {
+            plant = plant.with_gust(g);
+        }
         let mut noise = Noise::new(args.noise_std(), args.seed);
         let report = Self::make_report(&plant, &mut noise, 0, &Input4::zeros());
         Self {
