@@ -38,7 +38,7 @@ def test_two_vehicles_fly_their_missions_at_once(sitl_bins, tmp_path):
         pytest.skip(f"{exe} not built (cargo build -p mpc-sitl)")
     # Instances far from 0 and a ground-station port of our own: other runs on this machine may
     # hold the standard ports. The layout is the standard one shifted: MAVSDK 14540+K.
-    first = random.randrange(200, 900, 2)
+    first = random.randrange(100, 240, 2)  # system id 1+K must fit a byte
     gcs = S.free_udp_port()
     seen: set[int] = set()
     stop = threading.Event()
