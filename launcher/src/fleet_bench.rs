@@ -42,7 +42,7 @@ pub struct VehicleResult {
     pub vehicle: usize,
     /// Missions flown to the end.
     pub missions: usize,
-    /// Vehicle time over wall time, over the missions.
+    /// Vehicle time over wall time (times 1 / --speed), on the arrival of its telemetry.
     pub real_time_factor: f64,
     /// Largest wall gap between two HEARTBEATs on the MAVSDK link, s.
     pub max_heartbeat_gap_s: f64,
@@ -125,22 +125,36 @@ async fn vehicle(
         .collect();
     let client = sitl.mavsdk_client().ok_or("no MAVSDK socket")?;
     let mut rx = client.subscribe();
-    let gaps = tokio::spawn(async move {
-        let (mut last, mut worst) = (None::<Instant>, 0.0f64);
+    // Heartbeat gaps, and the vehicle clock against the wall clock on arrival of each
+    // ATTITUDE_QUATERNION (from the first one after the paused start to the last one).
+    let watch = tokio::spawn(async move {
+        let (mut last_hb, mut worst) = (None::<Instant>, 0.0f64);
+        let (mut first, mut last) = (None::<(Instant, f64)>, None::<(Instant, f64)>);
         loop {
             match rx.recv().await {
-                Ok(m) if matches!(m.msg, MavMessage::HEARTBEAT(_)) => {
-                    let now = Instant::now();
-                    if let Some(l) = last {
-                        worst = worst.max((now - l).as_secs_f64());
+                Ok(m) => match &m.msg {
+                    MavMessage::HEARTBEAT(_) => {
+                        let now = Instant::now();
+                        if let Some(l) = last_hb {
+                            worst = worst.max((now - l).as_secs_f64());
+                        }
+                        last_hb = Some(now);
                     }
-                    last = Some(now);
-                }
-                Ok(_) | Err(tokio::sync::broadcast::error::RecvError::Lagged(_)) => {}
+                    MavMessage::ATTITUDE_QUATERNION(q) if q.time_boot_ms > 500 => {
+                        let sample = (Instant::now(), q.time_boot_ms as f64 * 1e-3);
+                        first.get_or_insert(sample);
+                        last = Some(sample);
+                    }
+                    _ => {}
+                },
+                Err(tokio::sync::broadcast::error::RecvError::Lagged(_)) => {}
                 Err(tokio::sync::broadcast::error::RecvError::Closed) => break,
             }
         }
-        worst
+        let rtf = first.zip(last).map_or(0.0, |(a, b)| {
+            (b.1 - a.1) / (b.0 - a.0).as_secs_f64().max(1e-9)
+        });
+        (worst, rtf)
     });
     let cpu0: f64 = pids.iter().map(|p| proc_cpu_s(*p)).sum();
     let (t0, end) = (
@@ -159,7 +173,7 @@ async fn vehicle(
     let cpu = pids.iter().map(|p| proc_cpu_s(*p)).sum::<f64>() - cpu0;
     let rss = pids.iter().map(|p| proc_rss_mib(*p)).sum();
     drop(client);
-    let gap = gaps.await.unwrap_or(f64::NAN);
+    let (gap, rtf) = watch.await.unwrap_or((f64::NAN, f64::NAN));
     let log = sitl.stop().await;
     let samples = truth::read(&log).map_err(|e| e.to_string())?;
     let mut diff = 0.0f64;
@@ -173,12 +187,10 @@ async fn vehicle(
         let m = path_metrics(&part, &poly).map_err(|e| format!("vehicle {k}: {e}"))?;
         diff = diff.max((m.max_cross_track_m - lone.max_cross_track_m).abs());
     }
-    let sim: f64 = recs.iter().map(|r| r.sim_s).sum();
-    let flown_wall: f64 = recs.iter().map(|r| r.wall_s).sum();
     Ok(VehicleResult {
         vehicle: k,
         missions: recs.len(),
-        real_time_factor: sim / flown_wall.max(1e-9) / a.speed,
+        real_time_factor: rtf / a.speed,
         max_heartbeat_gap_s: gap,
         cross_track_diff_m: diff,
         cpu_percent: 100.0 * cpu / wall.max(1e-9),
