@@ -56,6 +56,17 @@ fn json(path: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
 }
 
+/// The flights' JSON files in a folder.
+fn jsons(dir: &Path) -> Vec<PathBuf> {
+    let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "json"))
+        .collect();
+    v.sort();
+    v
+}
+
 /// The summary without what the machine's speed sets: wall time, measured solve times, and the
 /// mass estimate, sampled from NAMED_VALUE_FLOAT telemetry whose clock runs on the faster of
 /// wall and vehicle time (autopilot/src/io/telemetry/clock.rs), so which samples exist differs
@@ -101,19 +112,21 @@ fn a_mini_campaign_resumes_and_reports_and_its_flights_are_reproducible() {
     let first = campaign(&spec, &out, &["--max-flights", "2"]);
     assert!(first.status.success(), "{}", text(&first));
     let flights = out.join("flights");
-    let done: Vec<PathBuf> = std::fs::read_dir(&flights)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .collect();
+    let done = jsons(&flights);
     assert_eq!(done.len(), 2, "{done:?}");
     let before: Vec<String> = done
         .iter()
         .map(|p| std::fs::read_to_string(p).unwrap())
         .collect();
+    // What a kill in the middle of a write could leave: a stray temporary file, and a JSON that
+    // does not parse (from an older, non-atomic writer). The flight is flown again.
+    std::fs::write(flights.join("linear-0001.tmp"), "{\"campaign\"").unwrap();
+    std::fs::write(flights.join("linear-0001.json"), "{\"campaign\": \"mi").unwrap();
     let second = campaign(&spec, &out, &[]);
     let t = text(&second);
     assert!(second.status.success(), "{t}");
     assert!(t.contains("2 already done, 2 to fly"), "{t}");
+    assert_eq!(jsons(&flights).len(), 4);
     for (p, b) in done.iter().zip(&before) {
         assert_eq!(
             &std::fs::read_to_string(p).unwrap(),

@@ -52,7 +52,8 @@ pub struct CampaignArgs {
 
 fn fmt_s(s: f64) -> String {
     if s >= 90.0 {
-        format!("{:.0} min {:02.0} s", (s / 60.0).floor(), s % 60.0)
+        let whole = s.round() as u64;
+        format!("{} min {:02} s", whole / 60, whole % 60)
     } else {
         format!("{s:.0} s")
     }
