@@ -2,12 +2,14 @@
 //! disturbances and model mismatch, in lockstep, `--jobs` at a time; one JSON per flight
 //! (resumable: flights whose JSON exists are skipped), then a table and figures per controller.
 //!
-//! - [`spec`]: the campaign file and its checks; [`sample`]: flight k's inputs;
+//! - [`spec`]: the campaign file and its checks; [`dist`]: a distribution and its draws;
+//!   [`sample`]: flight k's inputs;
 //! - [`flight`]: one flight, its outcome and JSON; [`report`]: the table and the figures.
 //!
 //! The guide is docs/campaigns.md; `gcs-scripts/campaign_ray.py` runs the same flights on Ray
 //! through `--only K`.
 
+pub mod dist;
 pub mod flight;
 pub mod report;
 pub mod sample;

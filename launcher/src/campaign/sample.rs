@@ -2,10 +2,10 @@
 //! stream, keyed by the base seed, the field's name and k: flight k's inputs depend only on the
 //! base seed and k, and changing one field's distribution leaves the others' draws alone.
 
-use super::spec::{Dist, Spec};
+use super::dist::Dist;
+use super::spec::Spec;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 
 /// The sampled inputs of one flight (the same for every controller).
@@ -54,27 +54,10 @@ fn rng(seed: u64, name: &str, k: usize) -> ChaCha8Rng {
     r
 }
 
-fn draw(d: &Dist, r: &mut ChaCha8Rng) -> f64 {
-    match d {
-        Dist::Fixed(v) => *v,
-        Dist::Uniform([lo, hi]) => lo + (hi - lo) * r.gen::<f64>(),
-        Dist::Normal {
-            mean,
-            std,
-            min,
-            max,
-        } => {
-            let z: f64 = StandardNormal.sample(r);
-            (mean + std * z).clamp(*min, *max)
-        }
-        Dist::Choice(v) => v[r.gen_range(0..v.len())],
-    }
-}
-
 /// Flight k's inputs.
 pub fn inputs(spec: &Spec, k: usize) -> FlightInputs {
     let s = spec.seed;
-    let d = |name: &str, dist: &Dist| draw(dist, &mut rng(s, name, k));
+    let d = |name: &str, dist: &Dist| dist.draw(&mut rng(s, name, k));
     let (p, b, w, n, m) = (
         &spec.payload,
         &spec.rotor_bias,
