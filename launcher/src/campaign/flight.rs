@@ -48,7 +48,7 @@ pub struct CampaignFlight {
     pub reason: Option<String>,
     /// The sampled inputs.
     pub inputs: FlightInputs,
-    /// |estimated - true| extra mass at the end of the letters, kg.
+    /// |estimated extra mass at the end of the letters - [`FlightInputs::mass_equivalent_kg`]|, kg.
     pub mass_est_err_kg: Option<f64>,
     /// Which controller flew (also inside the summary, when there is one).
     pub flown_by: Controller,
@@ -248,6 +248,7 @@ pub async fn run_flight(
             Err(_) => {}
         }
     }
+    let mass_equivalent_kg = inputs.mass_equivalent_kg();
     let record = CampaignFlight {
         campaign: spec.name.clone().unwrap_or_default(),
         id: id.clone(),
@@ -258,7 +259,7 @@ pub async fn run_flight(
         inputs,
         mass_est_err_kg: summary
             .as_ref()
-            .map(|s: &DemoSummary| (s.mass_est_kg - s.mass_true_kg).abs()),
+            .map(|s: &DemoSummary| (s.mass_est_kg - mass_equivalent_kg).abs()),
         flown_by: c,
         summary,
     };

@@ -27,8 +27,8 @@ pub const METRICS: [Metric; 7] = [
     ("altitude error RMS", "cm", |_, s| s.rms_alt_err_m * 100.0),
     ("max tilt", "deg", |_, s| s.max_tilt_rad.to_degrees()),
     ("solve time p99", "us", |_, s| s.solve_us_p99),
-    ("mass estimate error", "g", |f, _| {
-        f.mass_est_err_kg.unwrap_or(0.0) * 1000.0
+    ("mass estimate error", "g", |f, s| {
+        (s.mass_est_kg - f.inputs.mass_equivalent_kg()).abs() * 1000.0
     }),
 ];
 
@@ -161,12 +161,12 @@ fn figures(spec: &Spec, dirs: &Dirs, all: &[(String, Vec<CampaignFlight>)]) -> R
         .width(4)
     };
     let err = |e: quad_plots::PlotError| e.to_string();
-    for (ci, (name, flights)) in all.iter().enumerate() {
-        let mut series = vec![ref_series()];
+    for (name, flights) in all {
+        let mut series = Vec::new();
         for f in flights {
             let path = read_path(&dirs.path_csv(&f.id));
             let color = if f.outcome == Outcome::Finished {
-                PALETTE[ci % 6]
+                PALETTE[0]
             } else {
                 PALETTE[1]
             };
@@ -176,6 +176,8 @@ fn figures(spec: &Spec, dirs: &Dirs, all: &[(String, Vec<CampaignFlight>)]) -> R
                     .width(1),
             );
         }
+        // The reference on top of the flights.
+        series.push(ref_series());
         let chart = Chart {
             title: format!(
                 "{name}: {} flights (truth), failures in orange",

@@ -98,6 +98,16 @@ pub fn inputs(spec: &Spec, k: usize) -> FlightInputs {
 }
 
 impl FlightInputs {
+    /// The extra mass an estimator of the vertical disturbance should find, kg: the payload, the
+    /// truth's mass mismatch, the thrust the rotor biases take away and the upward wind, each as
+    /// the mass whose weight it equals (nominal vehicle, near hover).
+    pub fn mass_equivalent_kg(&self) -> f64 {
+        let p = quad_model::Params::nominal();
+        let bias: f64 = 4.0 * self.bias_all + self.bias_rotor.iter().sum::<f64>();
+        self.payload_kg + (self.mass_scale - 1.0) * p.mass_kg
+            - (bias * p.k_f_n + self.wind_enu_n[2]) / p.g_m_s2
+    }
+
     /// The plant's command-line options for these inputs (see `sitl-plant --help`).
     pub fn plant_args(&self) -> Vec<String> {
         let mut a: Vec<String> = Vec::new();
@@ -199,6 +209,18 @@ mod tests {
         assert!(all
             .iter()
             .all(|i| i.payload_at_s == 20.0 && i.mass_scale == 1.0));
+    }
+
+    #[test]
+    fn the_mass_equivalent_counts_payload_mismatch_and_bias() {
+        let mut i = inputs(&spec(""), 0);
+        (i.payload_kg, i.mass_scale, i.bias_all, i.wind_enu_n) = (1.0, 1.0, 0.0, [0.0; 3]);
+        assert!((i.mass_equivalent_kg() - 1.0).abs() < 1e-12);
+        i.mass_scale = 1.05;
+        assert!((i.mass_equivalent_kg() - 1.4).abs() < 1e-12);
+        // -0.1 on every rotor takes 4 x 0.1 x 28 N = 11.2 N of thrust: 1.14 kg.
+        (i.mass_scale, i.bias_all) = (1.0, -0.1);
+        assert!((i.mass_equivalent_kg() - (1.0 + 11.2 / 9.81)).abs() < 1e-12);
     }
 
     #[test]
