@@ -66,16 +66,6 @@ pub struct Args {
     /// Parameter override NAME=VALUE (repeatable), applied after the file.
     #[arg(long = "param", value_parser = parse_param)]
     pub params: Vec<(String, f64)>,
-    /// Latitude of the local origin, deg (the plant's default home; replaced by the plant's own
-    /// position when its first HIL_STATE_QUATERNION arrives).
-    #[arg(long, default_value_t = 46.5191)]
-    pub origin_lat: f64,
-    /// Longitude of the local origin, deg.
-    #[arg(long, default_value_t = 6.5668)]
-    pub origin_lon: f64,
-    /// Altitude of the local origin, m AMSL.
-    #[arg(long, default_value_t = 400.0)]
-    pub origin_alt: f64,
 }
 
 fn parse_param(s: &str) -> Result<(String, f64), String> {
@@ -122,11 +112,6 @@ impl Args {
                 )
             },
             overrides: self.params.clone(),
-            origin: core::geo::GeoPoint {
-                lat_deg: self.origin_lat,
-                lon_deg: self.origin_lon,
-                alt_amsl_m: self.origin_alt,
-            },
         }
     }
 }

@@ -410,7 +410,7 @@ fn switching_to_the_cascade_anywhere_in_the_mission_keeps_the_vehicle_upright() 
 }
 
 /// A 90 degree heading change (DO_REPOSITION with a heading, as MAVSDK's goto sends it): the
-/// planner ramps the heading at MPC_YAW_RATE (20 deg/s, 4.5 s), and either controller follows
+/// planner ramps the heading at MPC_YAWRAUTO_MAX (20 deg/s, 4.5 s), and either controller follows
 /// it, within 2 degrees 6 s after the command. (The NMPC took 9.3 s before its reference
 /// carried the ramp's yaw rate.)
 #[test]

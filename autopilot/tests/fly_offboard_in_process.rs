@@ -283,7 +283,7 @@ fn offboard_under_the_nonlinear_mpc() {
         "{}",
         sim.pos_ned()
     );
-    // It arrives moving: settle first (the reference brakes within MPC_ACC_MAX).
+    // It arrives moving: settle first (the reference brakes within MPC_ACC_HOR).
     run_until(&mut v, &mut sim, Some(sp), 10.0, &mut notes, |_, _| false);
     let err = (sim.pos_ned() - goal).norm();
     eprintln!("NMPC: goto error after 10 s more {err:.3} m");

@@ -38,5 +38,8 @@ class GeoPoint:
         )
 
 
-#: The plant's default home (``sitl-plant --home``): EPFL, Lausanne.
+#: The course's home (the demo's, and the tests' course profile): EPFL, Lausanne.
 EPFL = GeoPoint(46.5191, 6.5668, 400.0)
+
+#: The plant's default home (``sitl-plant`` without ``--home``): PX4 SITL's, Zurich.
+PX4_HOME = GeoPoint(47.397742, 8.545594, 488.0)

@@ -74,7 +74,7 @@ def binaries_ready(d: Optional[Path] = None) -> tuple[bool, str]:
 class _Proc:
     """A child process whose output is copied to a log file and scanned for a line."""
 
-    def __init__(self, name: str, argv: list[str], log: Path, cwd: Path):
+    def __init__(self, name: str, argv: list[str], log: Path, cwd: Path, env: Optional[dict] = None):
         self.name = name
         self.argv = argv
         self.log_path = log
@@ -90,6 +90,7 @@ class _Proc:
             stderr=subprocess.STDOUT,
             text=True,
             start_new_session=True,
+            env=None if env is None else {**os.environ, **env},
         )
         self._reader = threading.Thread(target=self._read, daemon=True)
         self._reader.start()
@@ -152,6 +153,14 @@ class Sim:
     speed: float = 1.0
     plant_args: Sequence[str] = ()
     autopilot_args: Sequence[str] = ()
+    #: Vehicle profile as ``mpc-sitl sim --profile``: "course" (the seed's constraints, at the
+    #: course's home EPFL unless ``home`` says otherwise) or "px4" (PX4's envelope, at the
+    #: plant's default home: PX4 SITL's, moved by ``PX4_HOME_*`` in ``plant_env``).
+    profile: str = "course"
+    #: ``--home LAT,LON,ALT`` for the plant (None: the profile's).
+    home: Optional[str] = None
+    #: Extra environment of the plant (e.g. ``PX4_HOME_LAT``).
+    plant_env: Optional[dict] = None
     bins: Optional[Path] = None
     mavsdk_port: int = field(default_factory=free_udp_port)
     gcs_port: int = field(default_factory=free_udp_port)
@@ -205,11 +214,20 @@ class Sim:
         ]
         if self.realtime:
             argv += ["--realtime", "--speed", f"{self.speed:g}"]
+        home = self.home or ("46.5191,6.5668,400" if self.profile == "course" else None)
+        if home:
+            argv += ["--home", home]
         argv += list(self.plant_args)
-        self.plant = _Proc(f"plant{self.instance}", argv, self.workdir / f"plant-{self.instance}.log", self.workdir)
-        m = self.plant.wait_line(r"listening link=([\d.]+):(\d+) sim_control=([\d.]+):(\d+)", self.ready_timeout_s)
+        self.plant = _Proc(
+            f"plant{self.instance}", argv, self.workdir / f"plant-{self.instance}.log", self.workdir, self.plant_env
+        )
+        m = self.plant.wait_line(
+            r"listening link=([\d.]+):(\d+) sim_control=([\d.]+):(\d+)(?: home=(\S+))?", self.ready_timeout_s
+        )
         self.plant_port = int(m.group(2))
         self.sim_control_port = int(m.group(4))
+        #: The plant's home as it reports it: (lat deg, lon deg, alt m AMSL).
+        self.plant_home = tuple(float(v) for v in m.group(5).split(",")) if m.group(5) else None
 
     def start_autopilot(self) -> None:
         argv = [
@@ -223,6 +241,7 @@ class Sim:
             "--mavsdk-bind", "127.0.0.1:0",
             "--gcs-bind", "127.0.0.1:0",
             "--params-file", str(self.params_file),
+            "--param", f"SYS_PROFILE={1 if self.profile == 'px4' else 0}",
         ] + list(self.autopilot_args) + shlex.split(os.environ.get("MPC_SITL_AUTOPILOT_ARGS", ""))
         self.autopilot = _Proc(f"autopilot{self.instance}", argv, self.workdir / f"autopilot-{self.instance}.log", self.workdir)
         self.autopilot.wait_line(r"autopilot listening plant=", self.ready_timeout_s)

@@ -131,7 +131,7 @@ const PARAM_NAMES: [&str; 10] = [
     "MPC_TS",
     "MIS_TAKEOFF_ALT",
     "NAV_DLL_ACT",
-    "MPC_ACC_MAX",
+    "MPC_ACC_HOR",
     "COM_DL_LOSS_T",
     "SIM_PAYLOAD_KG",
     "SIM_WIND_U_N",

@@ -56,7 +56,8 @@ pub async fn run(program: PathBuf, a: BenchArgs) -> Result<BenchResult, String> 
             mission: None,
             scale: 1.0,
             takeoff_alt_m: 2.0,
-            plant_args: vec![],
+            // The course profile at the course's home, as the demo.
+            plant_args: crate::profile::Profile::Course.plant_args(None),
             autopilot_args: vec!["--param".into(), format!("MPC_CONTROLLER={controller}")],
             truth_log: a.out.join(format!("truth-{i}.csv")),
             timeout_vehicle_s: 400.0,

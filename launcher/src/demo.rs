@@ -4,8 +4,10 @@
 
 use crate::flight::{fly, FlightOptions, FlightRecord};
 use crate::mission_file;
+use crate::profile::Profile;
 use crate::summary::{path_metrics, PathMetrics};
 use crate::truth;
+use quad_model::geo::GeoPoint;
 use serde::Serialize;
 use std::path::PathBuf;
 
@@ -25,6 +27,14 @@ pub struct DemoArgs {
     /// Position controller.
     #[arg(long, value_enum, default_value_t = Controller::Linear)]
     pub controller: Controller,
+    /// Vehicle profile (the autopilot's SYS_PROFILE): course (the seed's constraints, the
+    /// summary's numbers) or px4 (PX4's default envelope).
+    #[arg(long, value_enum, default_value_t = Profile::Course)]
+    pub profile: Profile,
+    /// Home as LAT,LON,ALT (deg, deg, m AMSL) [default: the course's, EPFL 46.5191,6.5668,400,
+    /// for the course profile; PX4 SITL's, or PX4_HOME_*, for px4].
+    #[arg(long, value_parser = crate::profile::parse_home, allow_negative_numbers = true)]
+    pub home: Option<GeoPoint>,
     /// Extra payload added to the plant during the flight, kg (the seed's case is about 1.1).
     #[arg(long)]
     pub payload_kg: Option<f64>,
@@ -126,7 +136,7 @@ pub fn percentile(values: &[f64], p: f64) -> f64 {
 
 /// The plant and autopilot arguments the demo options imply.
 pub fn process_args(a: &DemoArgs) -> (Vec<String>, Vec<String>) {
-    let mut plant = Vec::new();
+    let mut plant = a.profile.plant_args(a.home);
     if let Some(m) = a.payload_kg {
         plant.extend([
             "--payload-kg".into(),
@@ -151,7 +161,8 @@ pub fn process_args(a: &DemoArgs) -> (Vec<String>, Vec<String>) {
     } else {
         0
     };
-    let autopilot = vec!["--param".into(), format!("MPC_CONTROLLER={controller}")];
+    let mut autopilot = vec!["--param".into(), format!("MPC_CONTROLLER={controller}")];
+    autopilot.extend(a.profile.autopilot_args());
     (plant, autopilot)
 }
 

@@ -6,6 +6,7 @@
 //! - [`demo`], [`sim`], [`bench`]: the three subcommands; [`flight`]: one mission flight through the
 //!   real processes, shared by the demo and the benchmark.
 //! - [`mission_file`]: QGC `.plan` and WPL 110 `.waypoints` files, and the built-in letters mission.
+//! - [`profile`]: `--profile` and `--home` of `sim` and `demo`.
 //! - [`plot`]: the demo PNG (top view and altitude), with the embedded font.
 //! - [`summary`]: flight metrics judged on the plant's truth log (cross-track, corner miss, altitude).
 //! - [`truth`]: reading the plant's truth log.
@@ -15,6 +16,7 @@ pub mod demo;
 pub mod flight;
 pub mod mission_file;
 pub mod plot;
+pub mod profile;
 pub mod sim;
 pub mod summary;
 pub mod truth;

@@ -1,6 +1,8 @@
 //! `mpc-sitl sim`: plant + autopilot in real time on the standard ports, for any client
 //! (MAVSDK scripts on 14540+K, QGroundControl / MAVProxy / pymavlink on 14550), until interrupted.
 
+use crate::profile::Profile;
+use quad_model::geo::GeoPoint;
 use std::path::PathBuf;
 use std::process::Stdio;
 use tokio::io::{AsyncBufReadExt, BufReader};
@@ -37,6 +39,14 @@ pub struct SimArgs {
     /// Folder for the truth logs (`truth-K.csv`).
     #[arg(long, default_value = "out/sim")]
     pub out: PathBuf,
+    /// Vehicle profile (the autopilot's SYS_PROFILE): px4 (PX4's default envelope) or course
+    /// (the seed's constraints).
+    #[arg(long, value_enum, default_value_t = Profile::Px4)]
+    pub profile: Profile,
+    /// Home as LAT,LON,ALT (deg, deg, m AMSL) [default: PX4 SITL's, 47.397742,8.545594,488, moved
+    /// by PX4_HOME_LAT / PX4_HOME_LON / PX4_HOME_ALT as PX4 SITL does; the course profile: EPFL].
+    #[arg(long, value_parser = crate::profile::parse_home, allow_negative_numbers = true)]
+    pub home: Option<GeoPoint>,
     /// Extra autopilot arguments, e.g. `--autopilot-arg=--param --autopilot-arg=MPC_CONTROLLER=1`.
     #[arg(long = "autopilot-arg", allow_hyphen_values = true)]
     pub autopilot_args: Vec<String>,
@@ -100,6 +110,7 @@ pub async fn run(program: PathBuf, a: SimArgs) -> Result<(), String> {
     let mut children = Vec::new();
     for k in a.instance..a.instance + a.count {
         let mut pargs: Vec<String> = vec!["plant".into(), "--instance".into(), k.to_string()];
+        pargs.extend(a.profile.plant_args(a.home));
         pargs.extend([
             "--truth-log".into(),
             a.out.join(format!("truth-{k}.csv")).display().to_string(),
@@ -125,6 +136,8 @@ pub async fn run(program: PathBuf, a: SimArgs) -> Result<(), String> {
         }
         let (plant, pl) = spawn(&program, pargs, "sitl-plant listening").await?;
         let mut aargs: Vec<String> = vec!["autopilot".into(), "--instance".into(), k.to_string()];
+        // The profile first: `--autopilot-arg`s may override any of its parameters.
+        aargs.extend(a.profile.autopilot_args());
         aargs.extend(a.autopilot_args.iter().cloned());
         let (autopilot, al) = spawn(&program, aargs, "autopilot listening").await?;
         println!("vehicle {k}: system id {}", k + 1);

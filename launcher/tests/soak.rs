@@ -115,12 +115,13 @@ fn judge(
 async fn every_flight_of_a_long_run_flies_like_the_first() {
     let n: usize = env_or("SOAK_FLIGHTS", 80);
     let exe = env!("CARGO_BIN_EXE_mpc-sitl");
-    let mut sitl = Sitl::start(SitlOptions::new(
+    // The course profile at the course's home (the mission is built around it).
+    let mut o = SitlOptions::new(
         Program::new(exe, &["plant"]),
         Program::new(exe, &["autopilot"]),
-    ))
-    .await
-    .expect("start plant and autopilot");
+    );
+    o.plant_args = mpc_sitl::profile::Profile::Course.plant_args(None);
+    let mut sitl = Sitl::start(o).await.expect("start plant and autopilot");
     let client = sitl.mavsdk_client().expect("a fresh pair has its client");
     let items = mission();
     let opts = FlightOptions {

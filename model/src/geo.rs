@@ -21,7 +21,15 @@ pub struct GeoPoint {
 }
 
 impl GeoPoint {
-    /// The default SITL home: EPFL, Lausanne.
+    /// PX4 SITL's default home (its SIH and Gazebo worlds): Zurich, 488 m AMSL; the plant's
+    /// default, so scripts written for PX4 SITL with hard-coded coordinates fly unchanged.
+    pub const PX4_HOME: GeoPoint = GeoPoint {
+        lat_deg: 47.397742,
+        lon_deg: 8.545594,
+        alt_amsl_m: 488.0,
+    };
+
+    /// The course's home: EPFL, Lausanne (the demo's course profile flies here).
     pub const EPFL: GeoPoint = GeoPoint {
         lat_deg: 46.5191,
         lon_deg: 6.5668,

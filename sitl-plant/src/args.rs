@@ -32,9 +32,11 @@ pub struct Args {
     /// Control period, ms: one state message and one actuator message per period.
     #[arg(long, default_value_t = 10)]
     pub step_ms: u32,
-    /// Home position as LAT,LON,ALT (degrees, degrees, metres AMSL); the vehicle starts landed there.
-    #[arg(long, value_parser = parse_home, default_value = "46.5191,6.5668,400")]
-    pub home: GeoPoint,
+    /// Home position as LAT,LON,ALT (degrees, degrees, metres AMSL); the vehicle starts landed
+    /// there [default: PX4 SITL's, 47.397742,8.545594,488, each part moved by the environment
+    /// variables PX4_HOME_LAT, PX4_HOME_LON, PX4_HOME_ALT as PX4 SITL does].
+    #[arg(long, value_parser = parse_home)]
+    pub home: Option<GeoPoint>,
     /// Extra payload mass, kg, added at --payload-at.
     #[arg(long, default_value_t = 0.0)]
     pub payload_kg: f64,
@@ -113,6 +115,16 @@ impl Args {
             .unwrap_or_else(|| local(SIM_CONTROL_PORT + self.instance))
     }
 
+    /// Where the vehicle starts: `--home`, else PX4 SITL's default home with each part the
+    /// environment sets replaced (`PX4_HOME_LAT`, `PX4_HOME_LON`, `PX4_HOME_ALT`, each on its own,
+    /// as PX4's `ROMFS/px4fmu_common/init.d-posix/px4-rc.simulator` hands them to its simulator).
+    pub fn home(&self) -> Result<GeoPoint, String> {
+        match self.home {
+            Some(h) => Ok(h),
+            None => home_from_env(|k| std::env::var(k).ok()),
+        }
+    }
+
     /// The command-line disturbances as a schedule.
     pub fn schedule(&self) -> Schedule {
         let mut s = Schedule::default();
@@ -186,7 +198,7 @@ fn local(port: u16) -> SocketAddr {
     SocketAddr::from(([127, 0, 0, 1], port))
 }
 
-fn parse_triple(s: &str) -> Result<[f64; 3], String> {
+pub(crate) fn parse_triple(s: &str) -> Result<[f64; 3], String> {
     let parts: Vec<&str> = s.split(',').map(str::trim).collect();
     if parts.len() != 3 {
         return Err(format!("expected three comma-separated numbers, got {s:?}"));
@@ -207,7 +219,7 @@ fn parse_triple(s: &str) -> Result<[f64; 3], String> {
     Ok(out)
 }
 
-fn parse_home(s: &str) -> Result<GeoPoint, String> {
+pub fn parse_home(s: &str) -> Result<GeoPoint, String> {
     let [lat_deg, lon_deg, alt_m] = parse_triple(s)?;
     if lat_deg.abs() >= 89.0 || lon_deg.abs() > 180.0 {
         return Err(format!(
@@ -219,6 +231,34 @@ fn parse_home(s: &str) -> Result<GeoPoint, String> {
         lon_deg,
         alt_amsl_m: alt_m,
     })
+}
+
+/// PX4 SITL's home with the parts `var` gives (an empty variable counts as unset, as in
+/// PX4's script); a value that is not a number, or out of range, is an error.
+pub fn home_from_env(var: impl Fn(&str) -> Option<String>) -> Result<GeoPoint, String> {
+    let mut h = GeoPoint::PX4_HOME;
+    for (name, part) in [
+        ("PX4_HOME_LAT", &mut h.lat_deg),
+        ("PX4_HOME_LON", &mut h.lon_deg),
+        ("PX4_HOME_ALT", &mut h.alt_amsl_m),
+    ] {
+        let Some(v) = var(name).filter(|v| !v.trim().is_empty()) else {
+            continue;
+        };
+        *part = v
+            .trim()
+            .parse::<f64>()
+            .ok()
+            .filter(|x| x.is_finite())
+            .ok_or_else(|| format!("{name}={v:?} is not a number"))?;
+    }
+    if h.lat_deg.abs() >= 89.0 || h.lon_deg.abs() > 180.0 {
+        return Err(format!(
+            "home {},{},{} from PX4_HOME_* out of range (|lat| < 89, |lon| <= 180)",
+            h.lat_deg, h.lon_deg, h.alt_amsl_m
+        ));
+    }
+    Ok(h)
 }
 
 fn parse_vec3(s: &str) -> Result<Vector3<f64>, String> {
@@ -234,7 +274,8 @@ mod tests {
         let a = Args::defaults();
         assert_eq!(a.link_addr().to_string(), "127.0.0.1:4560");
         assert_eq!(a.sim_control_addr().to_string(), "127.0.0.1:19560");
-        assert_eq!(a.home, GeoPoint::EPFL);
+        assert_eq!(a.home, None);
+        assert_eq!(home_from_env(|_| None), Ok(GeoPoint::PX4_HOME));
         assert_eq!((a.rate_hz, a.step_ms), (1000.0, 10));
         let b = Args::parse_from(["sitl-plant", "--instance", "2"]);
         assert_eq!(b.link_addr().port(), 4562);
@@ -254,11 +295,41 @@ mod tests {
         ]);
         assert_eq!(a.bias, -0.1);
         assert_eq!(a.wind_n, Vector3::new(-1.5, 2.0, 0.0));
-        assert_eq!(a.home.alt_amsl_m, 500.0);
+        assert_eq!(a.home().unwrap().alt_amsl_m, 500.0);
         assert!(a.validate().is_ok());
         assert!(Args::try_parse_from(["sitl-plant", "--wind-n", "1,2"]).is_err());
         assert!(Args::try_parse_from(["sitl-plant", "--home", "nan,1,2"]).is_err());
         let bad = Args::parse_from(["sitl-plant", "--rate-hz", "0"]);
         assert!(bad.validate().is_err());
+    }
+
+    /// PX4's rule: each variable replaces its own part of the default home; empty is unset.
+    #[test]
+    fn px4_home_variables_move_their_part() {
+        let env = |pairs: &'static [(&'static str, &'static str)]| {
+            move |k: &str| {
+                pairs
+                    .iter()
+                    .find(|(n, _)| *n == k)
+                    .map(|(_, v)| v.to_string())
+            }
+        };
+        let h = home_from_env(env(&[("PX4_HOME_LAT", "46.5"), ("PX4_HOME_ALT", "")])).unwrap();
+        assert_eq!(
+            (h.lat_deg, h.lon_deg, h.alt_amsl_m),
+            (46.5, GeoPoint::PX4_HOME.lon_deg, 488.0)
+        );
+        let h = home_from_env(env(&[
+            ("PX4_HOME_LAT", "-22.001333"),
+            ("PX4_HOME_LON", "-47.934152"),
+            ("PX4_HOME_ALT", "847.14"),
+        ]))
+        .unwrap();
+        assert_eq!(
+            (h.lat_deg, h.lon_deg, h.alt_amsl_m),
+            (-22.001333, -47.934152, 847.14)
+        );
+        assert!(home_from_env(env(&[("PX4_HOME_LON", "east")])).is_err());
+        assert!(home_from_env(env(&[("PX4_HOME_LAT", "95")])).is_err());
     }
 }

@@ -6,6 +6,7 @@ use crate::sim_control;
 use crate::truth_log::TruthLog;
 use crate::{Args, PlantError};
 use mavlink::dialects::common::{MavMessage, MavSeverity};
+use quad_model::geo::GeoPoint;
 use std::collections::HashMap;
 use std::future::Future;
 use std::io::Write;
@@ -61,6 +62,8 @@ struct Shell {
     ctl: UdpSocket,
     sim: Sim,
     args: Args,
+    /// Where the local frame's origin is (the vehicle starts landed there).
+    home: GeoPoint,
     truth: Option<TruthLog>,
     reply_to: Option<SocketAddr>,
     seq: u8,
@@ -87,7 +90,7 @@ impl Shell {
     async fn send_state(&mut self) {
         let Some(to) = self.reply_to else { return };
         let report = self.sim.report();
-        let hil = report.hil_state_quaternion(&self.args.home);
+        let hil = report.hil_state_quaternion(&self.home);
         let odo = report.odometry(self.sim.noise_std());
         self.send(to, &hil).await;
         self.send(to, &odo).await;
@@ -351,6 +354,8 @@ impl Shell {
 /// Run the plant until `shutdown` resolves or `--duration-s` of simulated time has passed.
 pub async fn run(args: Args, shutdown: impl Future<Output = ()>) -> Result<(), PlantError> {
     args.validate().map_err(PlantError::Args)?;
+    // Resolved once: the one home of this run (HIL_STATE_QUATERNION's lat/lon/alt around it).
+    let home = args.home().map_err(PlantError::Args)?;
     let bind = |addr: SocketAddr| async move {
         UdpSocket::bind(addr)
             .await
@@ -364,7 +369,8 @@ pub async fn run(args: Args, shutdown: impl Future<Output = ()>) -> Result<(), P
         let mut out = std::io::stdout().lock();
         writeln!(
             out,
-            "sitl-plant listening link={link_addr} sim_control={ctl_addr}"
+            "sitl-plant listening link={link_addr} sim_control={ctl_addr} home={},{},{}",
+            home.lat_deg, home.lon_deg, home.alt_amsl_m
         )?;
         out.flush()?;
     }
@@ -387,6 +393,7 @@ pub async fn run(args: Args, shutdown: impl Future<Output = ()>) -> Result<(), P
         ctl,
         sim: Sim::new(&args),
         args,
+        home,
         truth,
         reply_to: None,
         seq: 0,

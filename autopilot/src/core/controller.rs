@@ -195,7 +195,8 @@ impl Lifecycle {
         let flying = match first {
             Ok(c) => Some(c),
             Err(e) => {
-                let defaults = ParamTable::new();
+                // The defaults of the table's own profile (the profile itself is kept).
+                let defaults = p.profile_defaults();
                 reverted = controller_differences(p, &defaults);
                 let names: Vec<&str> = reverted.iter().map(|&i| p.name(i)).collect();
                 for &i in &reverted {

@@ -13,6 +13,8 @@ pub struct Home {
     pub enu_m: Vector3<f64>,
     /// Yaw at home, rad.
     pub yaw_rad: f64,
+    /// The local frame's origin it was placed from (a home exists only in an anchored frame).
+    pub origin: LocalOrigin,
 }
 
 impl Home {
@@ -22,6 +24,7 @@ impl Home {
             geo: origin.to_geo(&enu_m),
             enu_m,
             yaw_rad,
+            origin: *origin,
         }
     }
 
@@ -29,6 +32,7 @@ impl Home {
     pub fn reanchored(&self, origin: &LocalOrigin) -> Self {
         Self {
             geo: origin.to_geo(&self.enu_m),
+            origin: *origin,
             ..*self
         }
     }

@@ -9,12 +9,17 @@ use nalgebra::Vector3;
 /// only defaults).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct NavConfig {
-    /// Reference limits (cruise speed etc.).
+    /// Reference limits of the autonomous modes (cruise speeds, `MPC_ACC_HOR`).
     pub limits: Limits,
+    /// Reference limits of the velocity-controlled modes (offboard: `MPC_XY_VEL_MAX`,
+    /// `MPC_Z_VEL_MAX_UP/DN`, `MPC_ACC_HOR_MAX`).
+    pub offboard_limits: Limits,
     /// Default acceptance radius, m.
     pub accept_radius_m: f64,
     /// Takeoff altitude above home, m.
     pub takeoff_alt_m: f64,
+    /// Takeoff climb speed (`MPC_TKO_SPEED`, at most the auto climb speed), m/s.
+    pub takeoff_speed_m_s: f64,
     /// Minimum return altitude above home, m.
     pub rtl_alt_m: f64,
     /// Descent speed when landing, m/s.
@@ -48,6 +53,14 @@ pub fn stop_at(cfg: &NavConfig, pos: Vector3<f64>, yaw: Option<f64>) -> Target {
         limits: cfg.limits,
         follow_leg: false,
     }
+}
+
+/// A takeoff's climb to `pos`: a stop target climbing at `MPC_TKO_SPEED` (at most the auto
+/// climb speed), as PX4's takeoff does.
+pub fn climb_to(cfg: &NavConfig, pos: Vector3<f64>, yaw: Option<f64>) -> Target {
+    let mut t = stop_at(cfg, pos, yaw);
+    t.limits.speed_up_m_s = t.limits.speed_up_m_s.min(cfg.takeoff_speed_m_s);
+    t
 }
 
 /// The landing target below a horizontal position.

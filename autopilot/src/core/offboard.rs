@@ -123,19 +123,20 @@ pub const BELOW_GROUND_M: f64 = crate::core::nav::LAND_BELOW_GROUND_M;
 /// it at their velocity, position axes brake onto their value, unselected axes hold), within
 /// the speed and acceleration limits, never below `ground_z - BELOW_GROUND_M`.
 pub fn step_reference(p: &mut Planner, sp: &Setpoint, lim: &Limits, ground_z: f64, dt: f64) {
-    // Horizontal and vertical accelerations are limited separately (the vertical one is not
-    // tilt-limited); a horizontal position axis brakes at a / sqrt(2) so that two of them fit in
-    // the horizontal limit together.
-    let a = lim.accel_m_s2;
-    let adt = a * dt;
+    // Horizontal and vertical accelerations are limited apart, as PX4 does (`MPC_ACC_HOR_MAX`,
+    // `MPC_ACC_UP_MAX`, `MPC_ACC_DOWN_MAX`); a horizontal position axis brakes at a / sqrt(2) so
+    // that two of them fit in the horizontal limit together, the vertical one at the smaller of
+    // the two vertical limits (it may be moving either way when it starts braking).
+    let a_xy = lim.accel_xy_m_s2;
+    let a_z = lim.accel_up_m_s2.min(lim.accel_down_m_s2);
     let mut v = Vector3::zeros();
     for i in 0..3 {
         v[i] = match (sp.pos_enu_m[i], sp.vel_enu_m_s[i]) {
             (Some(target), _) => {
                 let ab = if i < 2 {
-                    a / std::f64::consts::SQRT_2
+                    a_xy / std::f64::consts::SQRT_2
                 } else {
-                    a
+                    a_z
                 };
                 let e = target - p.pos_enu_m[i];
                 let abdt = ab * dt;
@@ -158,11 +159,13 @@ pub fn step_reference(p: &mut Planner, sp: &Setpoint, lim: &Limits, ground_z: f6
     }
     let mut dv = v - p.vel_enu_m_s;
     let dxy = (dv.x * dv.x + dv.y * dv.y).sqrt();
+    let adt = a_xy * dt;
     if dxy > adt {
         dv.x *= adt / dxy;
         dv.y *= adt / dxy;
     }
-    dv.z = dv.z.clamp(-adt, adt);
+    dv.z =
+        dv.z.clamp(-lim.accel_down_m_s2 * dt, lim.accel_up_m_s2 * dt);
     p.vel_enu_m_s += dv;
     p.pos_enu_m += p.vel_enu_m_s * dt;
     if p.pos_enu_m.z < floor {
@@ -289,5 +292,83 @@ mod tests {
             "no overshoot"
         );
         assert!((p.yaw_rad - 1.0).abs() < 1e-9);
+    }
+}
+
+#[cfg(test)]
+mod px4_tests {
+    use super::*;
+    use crate::params::{ParamTable, Profile};
+
+    /// The px4 profile's offboard limits (MPC_XY_VEL_MAX, MPC_Z_VEL_MAX_*, MPC_ACC_HOR_MAX).
+    fn lim() -> Limits {
+        ParamTable::with_profile(Profile::Px4)
+            .config()
+            .nav
+            .offboard_limits
+    }
+
+    fn vel(v: [f64; 3]) -> Setpoint {
+        Setpoint {
+            pos_enu_m: [None; 3],
+            vel_enu_m_s: v.map(Some),
+            yaw_rad: None,
+            yaw_rate_rad_s: None,
+        }
+    }
+
+    /// MAVSDK's offboard examples: 2 m/s and 5 m/s are reached (the course profile's 2 m/s
+    /// cap and 0.3 m/s^2 are gone), horizontally within MPC_ACC_HOR_MAX, and a climb alongside
+    /// within the vertical limits.
+    #[test]
+    fn velocity_setpoints_reach_their_value_within_the_limits() {
+        let l = lim();
+        for (v, steps) in [
+            ([2.0, 0.0, 0.0], 5),
+            ([0.0, 5.0, 0.0], 11),
+            ([3.0, -4.0, 2.0], 11),
+        ] {
+            let mut p = Planner::at_rest(Vector3::new(0.0, 0.0, 5.0), 0.0);
+            let mut prev = p.vel_enu_m_s;
+            for _ in 0..steps {
+                step_reference(&mut p, &vel(v), &l, 0.0, 0.1);
+                let dv = p.vel_enu_m_s - prev;
+                assert!(dv.xy().norm() <= l.accel_xy_m_s2 * 0.1 + 1e-12);
+                assert!(dv.z <= l.accel_up_m_s2 * 0.1 + 1e-12);
+                prev = p.vel_enu_m_s;
+            }
+            let want = Vector3::from(v);
+            assert!(
+                (p.vel_enu_m_s - want).norm() < 1e-9,
+                "{v:?}: {}",
+                p.vel_enu_m_s
+            );
+        }
+    }
+
+    /// A 10 m step of the altitude alone (a position-velocity setpoint's z): no overshoot,
+    /// there at rest, at the vertical limits and not the horizontal ones.
+    #[test]
+    fn a_10_m_altitude_step_does_not_overshoot() {
+        let l = lim();
+        let sp = Setpoint {
+            pos_enu_m: [None, None, Some(15.0)],
+            vel_enu_m_s: [Some(0.0), Some(0.0), None],
+            yaw_rad: None,
+            yaw_rate_rad_s: None,
+        };
+        let mut p = Planner::at_rest(Vector3::new(0.0, 0.0, 5.0), 0.0);
+        let mut top = 0.0f64;
+        for _ in 0..100 {
+            step_reference(&mut p, &sp, &l, 0.0, 0.1);
+            // The braking curve is met to the discretisation's millimetre.
+            assert!(p.pos_enu_m.z <= 15.0 + 0.005, "overshoot {}", p.pos_enu_m.z);
+            top = top.max(p.vel_enu_m_s.z);
+        }
+        assert!(
+            (top - l.speed_up_m_s).abs() < 1e-9,
+            "climbs at MPC_Z_VEL_MAX_UP: {top}"
+        );
+        assert!((p.pos_enu_m.z - 15.0).abs() < 1e-6 && p.vel_enu_m_s.norm() < 1e-6);
     }
 }

@@ -7,8 +7,15 @@ use crate::control::RefPoint;
 use crate::core::geo::wrap_pi;
 use nalgebra::Vector3;
 
-/// Limits of the reference (from the parameters: `params::Config::nav`). The 2 degree angle
-/// limit caps the vehicle's acceleration near 0.34 m/s^2, so `MPC_ACC_MAX` defaults below that.
+/// Limits of the reference (from the parameters: `params::Config::nav`), horizontal and
+/// vertical apart as in PX4. In the course profile the seed's 2 degree angle limit caps the
+/// vehicle's acceleration near 0.34 m/s^2, so every acceleration limit there is 0.3 m/s^2.
+///
+/// The acceleration vector stays in the ellipsoid `|a_xy|^2 / A_xy^2 + a_z^2 / A_z^2 <= 1`
+/// (`A_z` the up or the down limit by the sign of `a_z`): a purely horizontal or vertical
+/// motion gets its whole limit, a slanted one the blend, and a limited acceleration keeps its
+/// direction, so the reference still moves straight at its target. With all limits equal it is
+/// the ball of radius A, exactly the one limit the course profile always had.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Limits {
     /// Horizontal speed, m/s.
@@ -17,10 +24,54 @@ pub struct Limits {
     pub speed_up_m_s: f64,
     /// Descent speed, m/s.
     pub speed_down_m_s: f64,
-    /// Acceleration (norm), m/s^2.
-    pub accel_m_s2: f64,
+    /// Horizontal acceleration (norm), m/s^2.
+    pub accel_xy_m_s2: f64,
+    /// Upward acceleration, m/s^2.
+    pub accel_up_m_s2: f64,
+    /// Downward acceleration, m/s^2.
+    pub accel_down_m_s2: f64,
     /// Yaw rate, rad/s.
     pub yaw_rate_rad_s: f64,
+}
+
+impl Limits {
+    /// The vertical limit for both signs (speeding up and braking on one line use both).
+    fn accel_z_m_s2(&self) -> f64 {
+        self.accel_up_m_s2.min(self.accel_down_m_s2)
+    }
+
+    /// The largest acceleration along (and against) the unit direction `dir`, m/s^2: where the
+    /// line through the origin along `dir` leaves the ellipsoid, with the smaller vertical limit.
+    pub fn accel_along(&self, dir: &Vector3<f64>) -> f64 {
+        let (h, v) = (self.accel_xy_m_s2, self.accel_z_m_s2());
+        if h == v {
+            // A ball: the same in every direction (and no rounding of |dir|).
+            return h;
+        }
+        let e = ((dir.x * dir.x + dir.y * dir.y) / (h * h) + dir.z * dir.z / (v * v)).sqrt();
+        if e < 1e-12 {
+            h.min(v)
+        } else {
+            1.0 / e
+        }
+    }
+
+    /// `a` scaled down, keeping its direction, into the ellipsoid.
+    pub fn clamp_accel(&self, a: Vector3<f64>) -> Vector3<f64> {
+        let h = self.accel_xy_m_s2;
+        let v = if a.z >= 0.0 {
+            self.accel_up_m_s2
+        } else {
+            self.accel_down_m_s2
+        };
+        // Stretch z so that the ellipsoid is the ball of radius h (k = 1: the ball itself).
+        let n = Vector3::new(a.x, a.y, a.z * (h / v)).norm();
+        if n > h {
+            a * (h / n)
+        } else {
+            a
+        }
+    }
 }
 
 /// One target of the reference.
@@ -97,18 +148,18 @@ impl Planner {
     /// the reference brakes to a stop within `idle`'s acceleration.
     ///
     /// The reference moves along the straight legs between targets, so it is the polyline itself,
-    /// time-parametrised: its speed along the path accelerates and brakes within `accel_m_s2`, and
+    /// time-parametrised: its speed along the path accelerates and brakes within the acceleration limits along it, and
     /// arrives at a fly-through corner no faster than the speed at which a vehicle with that
     /// acceleration turns within the waypoint's pass radius (the acceptance radius is the corner
     /// tolerance); at a stop target it arrives at rest.
     pub fn advance(&mut self, targets: &[Target], idle: &Limits, dt_s: f64) -> usize {
         let Some(t) = targets.first() else {
             // Nothing to chase: brake to a stop where we are.
-            let speed = (self.vel_enu_m_s.norm() - idle.accel_m_s2 * dt_s).max(0.0);
             let dir = self
                 .vel_enu_m_s
                 .try_normalize(1e-12)
                 .unwrap_or_else(Vector3::zeros);
+            let speed = (self.vel_enu_m_s.norm() - idle.accel_along(&dir) * dt_s).max(0.0);
             self.vel_enu_m_s = dir * speed;
             self.pos_enu_m += self.vel_enu_m_s * dt_s;
             return 0;
@@ -134,11 +185,12 @@ impl Planner {
             let dir = d / dist;
             // Brake so that we can stop at the target (sqrt(2 a d)), and never overshoot in one step.
             // Discrete-time braking speed: stopping in steps of a*dt covers v (v + a dt) / (2a) <= d.
-            let adt = lim.accel_m_s2 * dt_s;
+            let a = lim.accel_along(&dir);
+            let adt = a * dt_s;
             let brake = if fly_through {
                 f64::INFINITY
             } else {
-                0.5 * (-adt + (adt * adt + 8.0 * lim.accel_m_s2 * dist).sqrt())
+                0.5 * (-adt + (adt * adt + 8.0 * a * dist).sqrt())
             };
             let mut v = dir * brake.min(dist / dt_s).min(1e3);
             let vxy = (v.x * v.x + v.y * v.y).sqrt();
@@ -155,11 +207,7 @@ impl Planner {
             }
             v_des = v;
         }
-        let mut a = (v_des - self.vel_enu_m_s) / dt_s;
-        let an = a.norm();
-        if an > lim.accel_m_s2 {
-            a *= lim.accel_m_s2 / an;
-        }
+        let a = lim.clamp_accel((v_des - self.vel_enu_m_s) / dt_s);
         self.vel_enu_m_s += a * dt_s;
         self.pos_enu_m += self.vel_enu_m_s * dt_s;
         if !fly_through
@@ -179,9 +227,14 @@ impl Planner {
     /// One step along the leg to `t`; true when the reference is at `t`.
     fn follow(&mut self, t: &Target, next: Option<&Target>, dt_s: f64) -> bool {
         let lim = &t.limits;
-        let a = lim.accel_m_s2;
         let d = t.pos_enu_m - self.pos_enu_m;
         let dist = d.norm();
+        // Speeding up and braking along the leg (or, on the target, along the motion left).
+        let a = lim.accel_along(&d.try_normalize(1e-9).unwrap_or_else(|| {
+            self.vel_enu_m_s
+                .try_normalize(1e-12)
+                .unwrap_or_else(Vector3::z)
+        }));
         if let Some(y) = t.yaw_rad {
             let e = wrap_pi(y - self.yaw_rad);
             let step = lim.yaw_rate_rad_s * dt_s;
@@ -292,11 +345,14 @@ mod tests {
         }
     }
 
-    /// With nothing to chase the reference brakes within `MPC_ACC_MAX`, not a default of its own.
+    /// With nothing to chase the reference brakes within the acceleration limits, not a default
+    /// of its own.
     #[test]
-    fn with_no_target_it_brakes_within_mpc_acc_max() {
+    fn with_no_target_it_brakes_within_the_acceleration_limits() {
         let mut p = ParamTable::new();
-        p.set("MPC_ACC_MAX", 1.5, false).unwrap();
+        for n in ["MPC_ACC_HOR", "MPC_ACC_UP_MAX", "MPC_ACC_DOWN_MAX"] {
+            p.set(n, 1.5, false).unwrap();
+        }
         let idle = p.config().nav.limits;
         let mut r = Planner::at_rest(Vector3::zeros(), 0.0);
         r.vel_enu_m_s = Vector3::new(2.0, 0.0, 0.0);
@@ -389,6 +445,109 @@ mod tests {
             "overshoot past the corner beyond the radius: x {max_x}"
         );
         assert!((p.pos_enu_m - Vector3::new(20.0, 20.0, 0.0)).norm() < 1e-2);
+    }
+
+    /// The px4 profile's limits.
+    fn px4() -> Limits {
+        ParamTable::with_profile(crate::params::Profile::Px4)
+            .config()
+            .nav
+            .limits
+    }
+
+    /// The acceleration limits are horizontal and vertical apart: an axis gets its own whole
+    /// limit, a slanted direction the blend, and a clamped acceleration keeps its direction.
+    #[test]
+    fn acceleration_limits_are_horizontal_and_vertical_apart() {
+        let l = Limits {
+            accel_xy_m_s2: 3.0,
+            accel_up_m_s2: 4.0,
+            accel_down_m_s2: 2.0,
+            ..px4()
+        };
+        // (direction, along it)
+        for (d, want) in [
+            (Vector3::x(), 3.0),
+            (Vector3::y(), 3.0),
+            (Vector3::z(), 2.0),
+            (-Vector3::z(), 2.0),
+            (
+                Vector3::new(1.0, 0.0, 1.0).normalize(),
+                1.0 / (0.5f64 / 9.0 + 0.5 / 4.0).sqrt(),
+            ),
+        ] {
+            assert!((l.accel_along(&d) - want).abs() < 1e-12, "{d:?}");
+        }
+        // (acceleration asked, clamped)
+        for (a, want) in [
+            (Vector3::new(10.0, 0.0, 0.0), Vector3::new(3.0, 0.0, 0.0)),
+            (Vector3::new(0.0, 0.0, 10.0), Vector3::new(0.0, 0.0, 4.0)),
+            (Vector3::new(0.0, 0.0, -10.0), Vector3::new(0.0, 0.0, -2.0)),
+            (Vector3::new(1.0, 1.0, 1.0), Vector3::new(1.0, 1.0, 1.0)),
+        ] {
+            assert!((l.clamp_accel(a) - want).norm() < 1e-12, "{a:?}");
+        }
+        let slanted = l.clamp_accel(Vector3::new(6.0, 0.0, 8.0));
+        assert!((slanted.normalize() - Vector3::new(0.6, 0.0, 0.8)).norm() < 1e-12);
+        let e = (slanted.x / 3.0).powi(2) + (slanted.z / 4.0).powi(2);
+        assert!((e - 1.0).abs() < 1e-12, "on the ellipsoid: {e}");
+    }
+
+    /// The case: a 10 m climb in the px4 profile climbs at MPC_Z_V_AUTO_UP within
+    /// MPC_ACC_UP_MAX / MPC_ACC_DOWN_MAX (not the horizontal limit), arrives without overshoot.
+    #[test]
+    fn a_10_m_climb_uses_the_vertical_limits_and_does_not_overshoot() {
+        let l = px4();
+        let mut p = Planner::at_rest(Vector3::zeros(), 0.0);
+        let t = [Target {
+            limits: l,
+            ..target(0.0, 0.0, 10.0, None)
+        }];
+        let dt = 0.1;
+        let (mut prev, mut top_speed) = (p.vel_enu_m_s, 0.0f64);
+        let mut arrived = None;
+        for k in 0..200 {
+            p.advance(&t, &l, dt);
+            let a = (p.vel_enu_m_s.z - prev.z) / dt;
+            assert!(
+                a <= l.accel_up_m_s2 + 1e-9 && -a <= l.accel_down_m_s2 + 1e-9,
+                "{a}"
+            );
+            // The braking curve is met to the discretisation's millimetre (the old tests' 2 cm).
+            assert!(p.pos_enu_m.z <= 10.0 + 0.005, "overshoot {}", p.pos_enu_m.z);
+            top_speed = top_speed.max(p.vel_enu_m_s.z);
+            prev = p.vel_enu_m_s;
+            if arrived.is_none() && p.pos_enu_m.z == 10.0 && p.vel_enu_m_s.norm() == 0.0 {
+                arrived = Some(k);
+            }
+        }
+        assert!((top_speed - l.speed_up_m_s).abs() < 1e-9, "{top_speed}");
+        // 10 m at 3 m/s, speeding up and braking at 3-4 m/s^2: under 5 s (it was 12 s at 0.3).
+        assert!(arrived.is_some_and(|k| k < 50), "{arrived:?}");
+        assert_eq!(p.pos_enu_m.xy(), Vector3::zeros().xy(), "straight up");
+    }
+
+    /// A mission leg at the px4 profile's cruise speed: reached, within MPC_ACC_HOR.
+    #[test]
+    fn a_leg_reaches_the_cruise_speed_within_the_horizontal_limit() {
+        let l = px4();
+        let mut p = Planner::at_rest(Vector3::zeros(), 0.0);
+        let t = [Target {
+            limits: l,
+            follow_leg: true,
+            ..target(50.0, 0.0, 0.0, None)
+        }];
+        let mut prev = p.vel_enu_m_s;
+        let mut top = 0.0f64;
+        for _ in 0..300 {
+            p.advance(&t, &l, 0.1);
+            assert!((p.vel_enu_m_s - prev).norm() / 0.1 <= l.accel_xy_m_s2 + 1e-9);
+            assert!(p.pos_enu_m.x <= 50.0 + 1e-9);
+            top = top.max(p.vel_enu_m_s.norm());
+            prev = p.vel_enu_m_s;
+        }
+        assert!((top - 5.0).abs() < 1e-9, "{top}");
+        assert_eq!(p.pos_enu_m, Vector3::new(50.0, 0.0, 0.0));
     }
 
     #[test]

@@ -72,7 +72,9 @@ pub struct Vehicle {
     fence: Stored<Fence>,
     rally: Stored<Vec<ItemPos>>,
     fence_monitor: geofence::Monitor,
-    origin: LocalOrigin,
+    /// The local frame's geodetic origin: the plant's, once its position anchored it (None
+    /// before: nothing global is known or reported, and home waits for it).
+    origin: Option<LocalOrigin>,
     home: Option<Home>,
     x: Option<State12>,
     now_s: f64,
@@ -96,8 +98,17 @@ pub struct Vehicle {
 }
 
 impl Vehicle {
-    /// A vehicle whose local frame is anchored at `origin` (the plant's (0,0,0)).
-    pub fn new(mut params: ParamTable, origin: GeoPoint) -> Self {
+    /// A vehicle whose local frame is anchored at `origin` (the plant's (0,0,0)), known already
+    /// (in-process flights and tests).
+    pub fn new(params: ParamTable, origin: GeoPoint) -> Self {
+        let mut v = Self::unanchored(params);
+        v.origin = Some(LocalOrigin(origin));
+        v
+    }
+
+    /// A vehicle whose local frame's geodetic origin is not known yet: the plant's position
+    /// anchors it ([`Vehicle::set_origin`]); until then there is no home and no global position.
+    pub fn unanchored(mut params: ParamTable) -> Self {
         // First build: synchronous (before the shell reports "listening").
         let (ctl, warnings, reverted) = Lifecycle::start(&mut params);
         let mut v = Self {
@@ -113,7 +124,7 @@ impl Vehicle {
             fence: Stored::default(),
             rally: Stored::default(),
             fence_monitor: geofence::Monitor::default(),
-            origin: LocalOrigin(origin),
+            origin: None,
             home: None,
             x: None,
             now_s: 0.0,
@@ -208,11 +219,7 @@ impl Vehicle {
         self.x = Some(x);
         self.plant_alive = true;
         self.rebuild_if_needed();
-        let pos = Vector3::new(x[ix::X], x[ix::Y], x[ix::Z]);
-        if self.home.is_none() {
-            self.home = Some(Home::at(&self.origin, pos, x[ix::YAW]));
-            self.note(Severity::Info, "home set".into());
-        }
+        self.set_home_if_none();
         let home_z = self.home.map(|h| h.enu_m.z).unwrap_or(0.0);
         self.land.update(now_s, x[ix::Z] - home_z, x[ix::VZ]);
         if !self.armed() {
@@ -227,6 +234,16 @@ impl Vehicle {
             self.navigate(ts);
         }
         due && self.ctl.flying().is_some()
+    }
+
+    /// Home at the estimate, once both it and the frame's origin are known (whichever comes
+    /// last: a paused plant re-sends its first state, so the origin may come after it).
+    fn set_home_if_none(&mut self) {
+        if let (None, Some(origin), Some(x)) = (self.home, self.origin, self.x) {
+            let pos = Vector3::new(x[ix::X], x[ix::Y], x[ix::Z]);
+            self.home = Some(Home::at(&origin, pos, x[ix::YAW]));
+            self.note(Severity::Info, "home set".into());
+        }
     }
 
     /// One control period: the geofence, the mode's step and its output applied, then the
@@ -245,7 +262,7 @@ impl Vehicle {
             state: self.state,
             planner: self.planner,
             frame: Frame {
-                origin: self.origin,
+                origin: home.origin,
                 home: home.geo,
             },
             mission: self.mission.items(),

@@ -277,10 +277,8 @@ fn change_speed(v: &mut Vehicle, c: &Cmd) -> Reply {
 /// DO_REPOSITION: COMMAND_INT in frames 0/5 (AMSL) or 3/6 (relative to home), or COMMAND_LONG
 /// with lat/lon in degrees (AMSL). p4 yaw in rad (NaN: keep).
 fn reposition(v: &mut Vehicle, c: &Cmd) -> Reply {
-    let home_alt = v
-        .home()
-        .map(|h| h.geo.alt_amsl_m)
-        .unwrap_or(v.origin().0.alt_amsl_m);
+    // No home: not flying, so the request below is refused by the commander whatever it says.
+    let home_alt = v.home().map_or(0.0, |h| h.geo.alt_amsl_m);
     let (lat, lon, alt) = match c.pos {
         Pos::Int(frame, x, y, z) => {
             let rel = match frame {

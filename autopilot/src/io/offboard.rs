@@ -187,7 +187,7 @@ mod tests {
     fn global_setpoints_convert_1e7_degrees() {
         let mut v = vehicle();
         let mut o = Offboard::default();
-        let here = v.origin().0;
+        let here = v.origin().unwrap().0;
         let m = MavMessage::SET_POSITION_TARGET_GLOBAL_INT(SET_POSITION_TARGET_GLOBAL_INT_DATA {
             coordinate_frame: MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
             type_mask: PositionTargetTypemask::from_bits_truncate(0x0df8),

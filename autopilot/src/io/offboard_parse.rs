@@ -118,6 +118,12 @@ pub enum Refusal {
         /// Message name.
         msg: &'static str,
     },
+    /// The local frame is not anchored at a geodetic point yet (no plant position so far).
+    #[error("{msg}: no global position yet")]
+    NoOrigin {
+        /// Message name.
+        msg: &'static str,
+    },
 }
 
 /// The fields of SET_POSITION_TARGET_LOCAL_NED, as numbers.
@@ -322,9 +328,10 @@ pub struct GlobalFields {
 /// shared projection (`origin`); `home_amsl_m` for GLOBAL_RELATIVE_ALT_INT.
 pub fn parse_global(
     f: &GlobalFields,
-    origin: &LocalOrigin,
+    origin: Option<&LocalOrigin>,
     home_amsl_m: Option<f64>,
 ) -> Result<Command, Refusal> {
+    let origin = origin.ok_or(Refusal::NoOrigin { msg: GLOBAL })?;
     let m = f.type_mask;
     let pos = if m & (mask::X | mask::Y | mask::Z) == 0 {
         for (v, n) in [
@@ -538,7 +545,7 @@ mod tests {
             yaw: 0.0,
             yaw_rate: 0.0,
         };
-        let c = parse_global(&f, &o, Some(ORIGIN.alt_amsl_m + 1.0)).unwrap();
+        let c = parse_global(&f, Some(&o), Some(ORIGIN.alt_amsl_m + 1.0)).unwrap();
         let sp = resolve(&c, &Vector3::zeros());
         let p = sp.full_position().unwrap();
         assert!((p - target_enu).norm() < 1e-6, "{p}");
@@ -549,7 +556,7 @@ mod tests {
                 alt_m: ORIGIN.alt_amsl_m + 5.0,
                 ..f
             },
-            &o,
+            Some(&o),
             None,
         )
         .unwrap();
@@ -558,7 +565,7 @@ mod tests {
         );
         // Relative altitude without home; terrain frame; bad latitude.
         assert!(matches!(
-            parse_global(&f, &o, None),
+            parse_global(&f, Some(&o), None),
             Err(Refusal::NoHome { .. })
         ));
         let terrain = GlobalFields {
@@ -566,12 +573,12 @@ mod tests {
             ..f
         };
         assert!(matches!(
-            parse_global(&terrain, &o, None),
+            parse_global(&terrain, Some(&o), None),
             Err(Refusal::Frame { frame: 11, .. })
         ));
         let bad = GlobalFields { lat_deg: 91.0, ..f };
         assert!(matches!(
-            parse_global(&bad, &o, Some(488.0)),
+            parse_global(&bad, Some(&o), Some(488.0)),
             Err(Refusal::OutOfRange { .. })
         ));
     }

@@ -78,7 +78,8 @@ pub async fn run(cfg: Config, shutdown: impl Future<Output = ()>) -> Result<(), 
     };
     let battery = Battery::new(params.config().battery.capacity_mah);
     // Build the controllers before binding: "listening" means ready to fly.
-    let v = Vehicle::new(params, cfg.origin);
+    // No origin of our own: the plant's position anchors the local frame (one home, the plant's).
+    let v = Vehicle::unanchored(params);
     let plant = bind("plant", cfg.plant_bind).await?;
     let links = bind_links(&cfg, id).await?;
     announce(&plant, &links, key.is_some());
@@ -316,7 +317,16 @@ impl Shell {
                 MavMessage::HIL_STATE_QUATERNION(m) => {
                     self.ground_truth = Some(m.clone());
                     let s = if self.lockstep.use_hil_state(self.odometry_seen, now) {
-                        plant_link::from_hil_state(m, &self.v.origin().0)
+                        // A plant without ODOMETRY reports no local position: its first fix is
+                        // the origin (as PX4's estimator takes its first GPS fix).
+                        let at = (m.time_usec, plant_link::hil_geo(m));
+                        let zero = (m.time_usec, nalgebra::Vector3::zeros());
+                        if let Some(o) = self.origin.offer(self.v.armed(), Some(at), Some(zero)) {
+                            self.v.set_origin(o);
+                        }
+                        self.v
+                            .origin()
+                            .and_then(|o| plant_link::from_hil_state(m, &o.0))
                     } else {
                         None
                     };

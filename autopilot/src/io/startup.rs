@@ -5,7 +5,6 @@
 use super::gcs_link::GcsLink;
 use super::signing_key_file;
 use super::wire::Identity;
-use crate::core::geo::GeoPoint;
 use crate::params::ParamTable;
 use std::net::SocketAddr;
 use std::path::PathBuf;
@@ -28,8 +27,6 @@ pub struct Config {
     pub params_file: Option<PathBuf>,
     /// Overrides applied after loading (not persisted unless changed later).
     pub overrides: Vec<(String, f64)>,
-    /// Local origin until the plant tells us its own.
-    pub origin: GeoPoint,
 }
 
 /// Errors that stop the autopilot.

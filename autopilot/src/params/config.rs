@@ -7,7 +7,7 @@
 //! ([`ParamTable::config`]), so a consumer holds no copy that could go stale.
 
 use super::defs::DEFS;
-use super::ParamTable;
+use super::{ParamTable, Profile};
 use crate::control::nmpc::{ControllerKind, NmpcConfig, SwitcherConfig};
 use crate::control::CascadeConfig;
 use crate::core::commander::{GcsLossAction, OffboardLossAction};
@@ -19,6 +19,8 @@ use crate::core::planner::Limits;
 /// Everything the vehicle and the shell read from the parameters.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Config {
+    /// `SYS_PROFILE`: the profile whose defaults the parameters the user did not set take.
+    pub profile: Profile,
     /// The position controller: its kind and the configuration it is built from.
     pub controller: ControllerConfig,
     /// Navigation: reference limits, acceptance radius, takeoff / return / landing.
@@ -42,6 +44,10 @@ pub struct ControllerConfig {
     pub kind: ControllerKind,
     /// What a (re)build needs: every other `MPC_*` controller parameter.
     pub switcher: SwitcherConfig,
+    /// `MPC_TILTMAX_AIR` (0, the course profile: `None`, the seed's own limits): the largest
+    /// roll and pitch in flight. The nonlinear MPC gets it as its tilt constraint
+    /// (`switcher.nmpc.tilt_limit_rad`); the cascade's is wired where its design takes one.
+    pub tilt_max_rad: Option<f64>,
 }
 
 /// The geofence.
@@ -165,6 +171,7 @@ fn positive(v: f64) -> Option<f64> {
 
 fn build(r: &mut Reader) -> Config {
     Config {
+        profile: Profile::from_code(read!(r, "SYS_PROFILE")),
         controller: controller(r),
         nav: nav(r),
         mission: ValidationLimits {
@@ -197,6 +204,7 @@ fn controller(r: &mut Reader) -> ControllerConfig {
         _ => ControllerKind::Linear,
     };
     let ts_s = read!(r, "MPC_TS");
+    let tilt_max_rad = positive(read!(r, "MPC_TILTMAX_AIR")).map(f64::to_radians);
     // 0: no wall-clock limit on the solves (iteration caps only).
     let solve_frac = positive(read!(r, "MPC_SOLVE_FRAC"));
     let cascade = CascadeConfig {
@@ -238,25 +246,45 @@ fn controller(r: &mut Reader) -> ControllerConfig {
             nmpc: NmpcConfig {
                 ts_s,
                 time_limit_s: solve_frac.map(|f| (f * ts_s).min(0.99 * ts_s)),
+                tilt_limit_rad: tilt_max_rad,
                 ..NmpcConfig::default()
             },
             cascade,
             ..SwitcherConfig::default()
         },
+        tilt_max_rad,
     }
 }
 
+/// PX4's two sets of limits: autonomous modes (cruise speeds, `MPC_ACC_HOR`) and
+/// velocity-controlled ones (offboard: the maxima, `MPC_ACC_HOR_MAX`); vertical accelerations
+/// and the yaw rate are shared.
 fn nav(r: &mut Reader) -> NavConfig {
+    let accel_up_m_s2 = read!(r, "MPC_ACC_UP_MAX");
+    let accel_down_m_s2 = read!(r, "MPC_ACC_DOWN_MAX");
+    let yaw_rate_rad_s = read!(r, "MPC_YAWRAUTO_MAX").to_radians();
     NavConfig {
         limits: Limits {
             speed_xy_m_s: read!(r, "MPC_XY_CRUISE"),
-            speed_up_m_s: read!(r, "MPC_Z_VEL_UP"),
-            speed_down_m_s: read!(r, "MPC_Z_VEL_DN"),
-            accel_m_s2: read!(r, "MPC_ACC_MAX"),
-            yaw_rate_rad_s: read!(r, "MPC_YAW_RATE").to_radians(),
+            speed_up_m_s: read!(r, "MPC_Z_V_AUTO_UP"),
+            speed_down_m_s: read!(r, "MPC_Z_V_AUTO_DN"),
+            accel_xy_m_s2: read!(r, "MPC_ACC_HOR"),
+            accel_up_m_s2,
+            accel_down_m_s2,
+            yaw_rate_rad_s,
+        },
+        offboard_limits: Limits {
+            speed_xy_m_s: read!(r, "MPC_XY_VEL_MAX"),
+            speed_up_m_s: read!(r, "MPC_Z_VEL_MAX_UP"),
+            speed_down_m_s: read!(r, "MPC_Z_VEL_MAX_DN"),
+            accel_xy_m_s2: read!(r, "MPC_ACC_HOR_MAX"),
+            accel_up_m_s2,
+            accel_down_m_s2,
+            yaw_rate_rad_s,
         },
         accept_radius_m: read!(r, "NAV_ACC_RAD"),
         takeoff_alt_m: read!(r, "MIS_TAKEOFF_ALT"),
+        takeoff_speed_m_s: read!(r, "MPC_TKO_SPEED"),
         rtl_alt_m: read!(r, "RTL_RETURN_ALT"),
         land_speed_m_s: read!(r, "MPC_LAND_SPEED"),
     }

@@ -1,11 +1,17 @@
 //! Every parameter, declared once. Names carry the PX4-style module prefix and are at most 16
-//! characters (the MAVLink `param_id` limit). `MIS_TAKEOFF_ALT`, `RTL_RETURN_ALT` and
-//! `MPC_XY_CRUISE` keep their PX4 names because MAVSDK reads and writes them.
+//! characters (the MAVLink `param_id` limit). Where PX4 has the parameter, it has PX4's name and
+//! meaning (MAVSDK, QGroundControl and users' scripts set PX4's names).
+//!
+//! Two vehicle profiles (`SYS_PROFILE`): the `default` column is the course profile's (the
+//! seed's constraints and tuning); [`PX4`] overrides it for the px4 profile with PX4's defaults.
 
 use super::{Mutability::*, ParamDef, ParamKind::*};
 
 /// The table. Order is the MAVLink `param_index`.
 pub const DEFS: &[ParamDef] = &[
+    // The vehicle profile: which defaults every parameter not set by the user takes.
+    ParamDef { name: "SYS_PROFILE", kind: Int, default: 0.0, min: 0.0, max: 1.0, unit: "", mutability: SetupOnly,
+        doc: "Vehicle profile: 0 course (the seed's constraints and tuning), 1 px4 (PX4's default envelope); parameters the user did not set follow it" },
     // Controller structure (setup-only: they rebuild the QPs).
     ParamDef { name: "MPC_CONTROLLER", kind: Int, default: 0.0, min: 0.0, max: 1.0, unit: "", mutability: Runtime,
         doc: "Position controller: 0 linear MPC cascade, 1 nonlinear MPC (switchable in flight, bumpless; falls back to the cascade on a failed solve)" },
@@ -35,19 +41,31 @@ pub const DEFS: &[ParamDef] = &[
     ParamDef { name: "MPC_OBS_P1", kind: Real, default: 0.5, min: 0.0, max: 0.99, unit: "", mutability: SetupOnly, doc: "z disturbance observer pole 1 (discrete)" },
     ParamDef { name: "MPC_OBS_P2", kind: Real, default: 0.6, min: 0.0, max: 0.99, unit: "", mutability: SetupOnly, doc: "z disturbance observer pole 2 (discrete)" },
     ParamDef { name: "MPC_OBS_P3", kind: Real, default: 0.7, min: 0.0, max: 0.99, unit: "", mutability: SetupOnly, doc: "z disturbance observer pole 3 (discrete)" },
-    // Reference path limits.
-    ParamDef { name: "MPC_XY_CRUISE", kind: Real, default: 2.0, min: 0.1, max: 10.0, unit: "m/s", mutability: Runtime, doc: "Horizontal cruise speed in missions" },
-    ParamDef { name: "MPC_Z_VEL_UP", kind: Real, default: 1.0, min: 0.1, max: 5.0, unit: "m/s", mutability: Runtime, doc: "Maximum climb speed of the reference" },
-    ParamDef { name: "MPC_Z_VEL_DN", kind: Real, default: 0.7, min: 0.1, max: 5.0, unit: "m/s", mutability: Runtime, doc: "Maximum descent speed of the reference" },
-    ParamDef { name: "MPC_LAND_SPEED", kind: Real, default: 0.5, min: 0.1, max: 2.0, unit: "m/s", mutability: Runtime, doc: "Descent speed in the last metres of a landing" },
-    ParamDef { name: "MPC_ACC_MAX", kind: Real, default: 0.3, min: 0.05, max: 2.0, unit: "m/s^2", mutability: Runtime,
-        doc: "Reference acceleration limit (the 2 degree tilt limit caps the vehicle near 0.34 m/s^2)" },
-    ParamDef { name: "MPC_YAW_RATE", kind: Real, default: 20.0, min: 1.0, max: 180.0, unit: "deg/s", mutability: Runtime, doc: "Yaw rate of the reference" },
+    // Reference path limits: PX4's names and meanings (mc_pos_control's yaml files); the
+    // `default` column is the course profile's, `PX4` below overrides it for the px4 profile.
+    ParamDef { name: "MPC_XY_CRUISE", kind: Real, default: 2.0, min: 0.1, max: 20.0, unit: "m/s", mutability: Runtime,
+        doc: "Horizontal speed in autonomous modes (missions, takeoff, hold, return, goto) unless an item or DO_CHANGE_SPEED says otherwise" },
+    ParamDef { name: "MPC_XY_VEL_MAX", kind: Real, default: 2.0, min: 0.1, max: 20.0, unit: "m/s", mutability: Runtime,
+        doc: "Maximum horizontal speed of velocity-controlled modes (offboard setpoints are capped here)" },
+    ParamDef { name: "MPC_Z_V_AUTO_UP", kind: Real, default: 1.0, min: 0.1, max: 8.0, unit: "m/s", mutability: Runtime, doc: "Climb speed in autonomous modes" },
+    ParamDef { name: "MPC_Z_V_AUTO_DN", kind: Real, default: 0.7, min: 0.1, max: 4.0, unit: "m/s", mutability: Runtime, doc: "Descent speed in autonomous modes" },
+    ParamDef { name: "MPC_Z_VEL_MAX_UP", kind: Real, default: 1.0, min: 0.1, max: 8.0, unit: "m/s", mutability: Runtime, doc: "Maximum climb speed of velocity-controlled modes (offboard)" },
+    ParamDef { name: "MPC_Z_VEL_MAX_DN", kind: Real, default: 0.7, min: 0.1, max: 4.0, unit: "m/s", mutability: Runtime, doc: "Maximum descent speed of velocity-controlled modes (offboard)" },
+    ParamDef { name: "MPC_TKO_SPEED", kind: Real, default: 1.0, min: 0.1, max: 5.0, unit: "m/s", mutability: Runtime, doc: "Climb speed of a takeoff (at most MPC_Z_V_AUTO_UP)" },
+    ParamDef { name: "MPC_LAND_SPEED", kind: Real, default: 0.5, min: 0.1, max: 2.0, unit: "m/s", mutability: Runtime, doc: "Descent speed of a landing" },
+    ParamDef { name: "MPC_ACC_HOR", kind: Real, default: 0.3, min: 0.05, max: 15.0, unit: "m/s^2", mutability: Runtime,
+        doc: "Horizontal acceleration of the reference in autonomous modes (course: the seed's 2 degree tilt caps the vehicle near 0.34 m/s^2)" },
+    ParamDef { name: "MPC_ACC_HOR_MAX", kind: Real, default: 0.3, min: 0.05, max: 15.0, unit: "m/s^2", mutability: Runtime, doc: "Horizontal acceleration of the reference in velocity-controlled modes (offboard)" },
+    ParamDef { name: "MPC_ACC_UP_MAX", kind: Real, default: 0.3, min: 0.05, max: 15.0, unit: "m/s^2", mutability: Runtime, doc: "Upward acceleration of the reference" },
+    ParamDef { name: "MPC_ACC_DOWN_MAX", kind: Real, default: 0.3, min: 0.05, max: 15.0, unit: "m/s^2", mutability: Runtime, doc: "Downward acceleration of the reference" },
+    ParamDef { name: "MPC_TILTMAX_AIR", kind: Real, default: 0.0, min: 0.0, max: 89.0, unit: "deg", mutability: Runtime,
+        doc: "Largest roll / pitch in flight, a constraint of the nonlinear MPC; 0 (course) = the seed's limits: the linear MPC's 2 degree box, the nonlinear MPC unconstrained" },
+    ParamDef { name: "MPC_YAWRAUTO_MAX", kind: Real, default: 20.0, min: 1.0, max: 360.0, unit: "deg/s", mutability: Runtime, doc: "Yaw rate of the reference" },
     // Mission and return.
     ParamDef { name: "MIS_TAKEOFF_ALT", kind: Real, default: 2.5, min: 0.5, max: 100.0, unit: "m", mutability: Runtime, doc: "Takeoff altitude above home when the command gives none" },
     ParamDef { name: "MIS_DIST_MAX", kind: Real, default: 2000.0, min: 10.0, max: 100000.0, unit: "m", mutability: Runtime, doc: "Mission items farther than this from home are refused" },
     ParamDef { name: "MIS_ALT_MAX", kind: Real, default: 120.0, min: 1.0, max: 1000.0, unit: "m", mutability: Runtime, doc: "Mission altitudes above home higher than this are refused" },
-    ParamDef { name: "NAV_ACC_RAD", kind: Real, default: 1.0, min: 0.05, max: 50.0, unit: "m", mutability: Runtime, doc: "Default acceptance radius when an item gives none" },
+    ParamDef { name: "NAV_ACC_RAD", kind: Real, default: 1.0, min: 0.05, max: 200.0, unit: "m", mutability: Runtime, doc: "Default acceptance radius when an item gives none" },
     ParamDef { name: "RTL_RETURN_ALT", kind: Real, default: 5.0, min: 0.5, max: 200.0, unit: "m", mutability: Runtime, doc: "Minimum altitude above home flown back at in RTL" },
     // Commander and failsafes.
     ParamDef { name: "COM_DISARM_LAND", kind: Real, default: 2.0, min: 0.1, max: 60.0, unit: "s", mutability: Runtime, doc: "Auto-disarm delay after landing is detected" },
@@ -67,4 +85,28 @@ pub const DEFS: &[ParamDef] = &[
     ParamDef { name: "GF_MAX_VER_DIST", kind: Real, default: 0.0, min: 0.0, max: 10000.0, unit: "m", mutability: Runtime,
         doc: "Largest height above home before a geofence breach; 0 = off" },
     ParamDef { name: "BAT_CAPACITY", kind: Real, default: 10000.0, min: 100.0, max: 100000.0, unit: "mAh", mutability: Runtime, doc: "Simulated battery capacity" },
+];
+
+/// The px4 profile's defaults where they differ from the course's (`default` above): PX4's own
+/// defaults, read from PX4-Autopilot's parameter files (main as stored, 2026:
+/// `src/modules/mc_pos_control/multicopter_{autonomous,position_control_limits,altitude_mode,
+/// position_mode,takeoff_land}_params.yaml`, `src/modules/navigator/{navigator,rtl,mission}_params.yaml`;
+/// the same values as the v1.15 / v1.16 releases' parameter reference).
+pub const PX4: &[(&str, f64)] = &[
+    ("MPC_XY_CRUISE", 5.0),
+    ("MPC_XY_VEL_MAX", 12.0),
+    ("MPC_Z_V_AUTO_UP", 3.0),
+    ("MPC_Z_V_AUTO_DN", 1.5),
+    ("MPC_Z_VEL_MAX_UP", 3.0),
+    ("MPC_Z_VEL_MAX_DN", 1.5),
+    ("MPC_TKO_SPEED", 1.5),
+    ("MPC_LAND_SPEED", 0.7),
+    ("MPC_ACC_HOR", 3.0),
+    ("MPC_ACC_HOR_MAX", 5.0),
+    ("MPC_ACC_UP_MAX", 4.0),
+    ("MPC_ACC_DOWN_MAX", 3.0),
+    ("MPC_TILTMAX_AIR", 45.0),
+    ("MPC_YAWRAUTO_MAX", 60.0),
+    ("NAV_ACC_RAD", 10.0),
+    ("RTL_RETURN_ALT", 60.0),
 ];

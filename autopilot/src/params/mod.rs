@@ -5,6 +5,11 @@
 //! (those that rebuild the controller) are refused while armed. The persisted file is a TOML map
 //! `NAME = value`, written atomically (temporary file, fsync, rename) so a crash never leaves a
 //! half-written file.
+//!
+//! Profiles: the table keeps the values the user set (PARAM_SET, `--param`, the file); every
+//! other parameter takes the active profile's default ([`Profile`], chosen by `SYS_PROFILE`), so
+//! changing the profile moves every parameter the user did not set and none that they did.
+//! PARAM_VALUE and the lists report the effective values; the file stores only the user's.
 
 pub mod config;
 pub mod defs;
@@ -104,9 +109,55 @@ pub enum PersistError {
     },
 }
 
+/// A vehicle profile: the set of defaults the parameters the user did not set take.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Profile {
+    /// `SYS_PROFILE` 0: the seed's constraints and tuning (the demo, the figures, the golden
+    /// flights): the `default` column of [`defs::DEFS`].
+    Course,
+    /// `SYS_PROFILE` 1: PX4's default envelope ([`defs::PX4`] over the course column).
+    Px4,
+}
+
+impl Profile {
+    /// From the `SYS_PROFILE` value.
+    pub fn from_code(code: f64) -> Self {
+        if code == 1.0 {
+            Profile::Px4
+        } else {
+            Profile::Course
+        }
+    }
+
+    /// The `SYS_PROFILE` value.
+    pub fn code(self) -> f64 {
+        match self {
+            Profile::Course => 0.0,
+            Profile::Px4 => 1.0,
+        }
+    }
+
+    /// The default of a declared parameter in this profile.
+    pub fn default_of(self, def: &ParamDef) -> f64 {
+        match self {
+            Profile::Course => def.default,
+            Profile::Px4 => defs::PX4
+                .iter()
+                .find(|(n, _)| *n == def.name)
+                .map_or(def.default, |(_, v)| *v),
+        }
+    }
+}
+
+/// Index of `SYS_PROFILE` in [`defs::DEFS`].
+const PROFILE: usize = config::declared("SYS_PROFILE");
+
 /// The live parameter values, in declaration order.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ParamTable {
+    /// What the user set (None: the profile's default).
+    user: Vec<Option<f64>>,
+    /// The effective values: the user's, else the active profile's defaults.
     values: Vec<f64>,
     /// Bumped on every accepted change so consumers can rebuild lazily.
     generation: u64,
@@ -121,14 +172,37 @@ impl Default for ParamTable {
 }
 
 impl ParamTable {
-    /// All defaults.
+    /// All defaults (of the default profile, course).
     pub fn new() -> Self {
         let values: Vec<f64> = defs::DEFS.iter().map(|d| d.default).collect();
         Self {
+            user: vec![None; values.len()],
             config: Config::from_values(&values),
             values,
             generation: 0,
         }
+    }
+
+    /// All defaults of a profile (only `SYS_PROFILE` set by the user, unless it is the default).
+    pub fn with_profile(profile: Profile) -> Self {
+        let mut t = Self::new();
+        t.restore(PROFILE, profile.code());
+        t
+    }
+
+    /// The active profile.
+    pub fn profile(&self) -> Profile {
+        Profile::from_code(self.values[PROFILE])
+    }
+
+    /// The same table with nothing set but its profile: every parameter at its default.
+    pub fn profile_defaults(&self) -> Self {
+        Self::with_profile(self.profile())
+    }
+
+    /// Whether the user set the parameter at `index` (else it follows the profile).
+    pub fn user_set(&self, index: usize) -> bool {
+        self.user[index].is_some()
     }
 
     /// Number of parameters.
@@ -152,9 +226,17 @@ impl ParamTable {
         &self.config
     }
 
-    fn store(&mut self, index: usize, value: f64) {
-        if self.values[index] != value {
-            self.values[index] = value;
+    /// Set (Some) or unset (None) the user's value and recompute the effective values.
+    fn store(&mut self, index: usize, value: Option<f64>) {
+        self.user[index] = value;
+        let profile = Profile::from_code(self.user[PROFILE].unwrap_or(defs::DEFS[PROFILE].default));
+        let values: Vec<f64> = defs::DEFS
+            .iter()
+            .zip(&self.user)
+            .map(|(d, u)| u.unwrap_or_else(|| profile.default_of(d)))
+            .collect();
+        if values != self.values {
+            self.values = values;
             self.generation += 1;
             self.config = Config::from_values(&self.values);
         }
@@ -181,10 +263,21 @@ impl ParamTable {
     }
 
     /// Set a value the vehicle itself chose back (a default, or the value a controller was built
-    /// from), bypassing the armed check; the value must come from a valid table.
+    /// from), bypassing the armed check; the value must come from a valid table. The profile's
+    /// default is restored as "not set by the user".
     pub fn restore(&mut self, index: usize, value: f64) {
         debug_assert!(Self::check(&defs::DEFS[index], value, false).is_ok());
-        self.store(index, value);
+        let default = if index == PROFILE {
+            defs::DEFS[PROFILE].default
+        } else {
+            self.profile().default_of(&defs::DEFS[index])
+        };
+        self.store(index, (value != default).then_some(value));
+    }
+
+    /// Forget the user's value: the parameter follows the profile again.
+    pub fn unset(&mut self, index: usize) {
+        self.store(index, None);
     }
 
     /// Value by name, for unit tests only; panics on a name that is not declared. Production
@@ -224,17 +317,16 @@ impl ParamTable {
     pub fn set(&mut self, name: &str, value: f64, armed: bool) -> Result<usize, ParamError> {
         let i = Self::index_of(name).ok_or_else(|| ParamError::Unknown(name.to_string()))?;
         Self::check(&defs::DEFS[i], value, armed)?;
-        self.store(i, value);
+        self.store(i, Some(value));
         Ok(i)
     }
 
-    /// Name -> value map of every parameter that differs from its default.
-    pub fn non_defaults(&self) -> BTreeMap<String, f64> {
+    /// Name -> value map of every parameter the user set (what the file keeps).
+    pub fn user_values(&self) -> BTreeMap<String, f64> {
         defs::DEFS
             .iter()
-            .zip(&self.values)
-            .filter(|(d, v)| d.default != **v)
-            .map(|(d, v)| (d.name.to_string(), *v))
+            .zip(&self.user)
+            .filter_map(|(d, u)| u.map(|v| (d.name.to_string(), v)))
             .collect()
     }
 
@@ -265,7 +357,7 @@ impl ParamTable {
         Ok(warnings)
     }
 
-    /// Write every non-default value atomically: temp file in the same directory, fsync, rename.
+    /// Write every value the user set atomically: temp file in the same directory, fsync, rename.
     pub fn save(&self, path: &Path) -> Result<(), PersistError> {
         let io = |source| PersistError::Io {
             path: path.into(),
@@ -277,8 +369,8 @@ impl ParamTable {
             }
         }
         let mut text =
-            String::from("# autopilot parameters (non-default values), written atomically\n");
-        for (name, value) in self.non_defaults() {
+            String::from("# autopilot parameters (the values the user set), written atomically\n");
+        for (name, value) in self.user_values() {
             text.push_str(&format!("{name} = {value:?}\n"));
         }
         let tmp = path.with_extension("tmp");
@@ -372,6 +464,92 @@ mod tests {
         assert_eq!(bad.load(&path).unwrap().len(), 2);
         assert_eq!(bad.get("MIS_TAKEOFF_ALT"), 2.5);
         let _ = std::fs::remove_dir_all(&dir);
+    }
+}
+
+#[cfg(test)]
+mod profile_tests {
+    use super::*;
+
+    /// Every px4 override names a declared parameter and lies in its range.
+    #[test]
+    fn the_px4_column_names_declared_parameters_in_range() {
+        for (name, v) in defs::PX4 {
+            let i = ParamTable::index_of(name).unwrap_or_else(|| panic!("{name} not declared"));
+            ParamTable::check(&defs::DEFS[i], *v, false).unwrap();
+            assert_ne!(
+                defs::DEFS[i].default,
+                *v,
+                "{name}: the same as the course default"
+            );
+        }
+    }
+
+    /// Switching the profile moves every parameter the user did not set, and none that they did.
+    #[test]
+    fn switching_moves_what_the_user_did_not_set() {
+        let mut t = ParamTable::new();
+        assert_eq!(t.profile(), Profile::Course);
+        t.set("MPC_XY_CRUISE", 3.0, false).unwrap();
+        assert_eq!(t.get("MPC_ACC_HOR"), 0.3);
+        t.set("SYS_PROFILE", 1.0, false).unwrap();
+        assert_eq!(t.profile(), Profile::Px4);
+        assert_eq!(t.get("MPC_ACC_HOR"), 3.0, "not set: follows the profile");
+        assert_eq!(t.get("NAV_ACC_RAD"), 10.0);
+        assert_eq!(t.get("MPC_XY_CRUISE"), 3.0, "set by the user: stays");
+        assert_eq!(
+            t.config().nav.limits.accel_xy_m_s2,
+            3.0,
+            "the typed view follows"
+        );
+        // Unset: back to the profile's default.
+        t.unset(ParamTable::index_of("MPC_XY_CRUISE").unwrap());
+        assert_eq!(t.get("MPC_XY_CRUISE"), 5.0);
+        // Setup-only: not while armed.
+        assert!(matches!(
+            t.set("SYS_PROFILE", 0.0, true),
+            Err(ParamError::SetupOnlyWhileArmed(_))
+        ));
+        t.set("SYS_PROFILE", 0.0, false).unwrap();
+        assert_eq!(t.config(), ParamTable::new().config());
+        assert_eq!(t.get("MPC_ACC_HOR"), 0.3);
+    }
+
+    /// The file keeps only what the user set: a table loaded from it switched to another
+    /// profile takes that profile's defaults for everything else.
+    #[test]
+    fn the_file_keeps_only_user_values() {
+        let dir = std::env::temp_dir().join(format!("ap-profile-{}", std::process::id()));
+        let path = dir.join("params.toml");
+        let mut t = ParamTable::with_profile(Profile::Px4);
+        t.set("MPC_XY_CRUISE", 7.0, false).unwrap();
+        t.set("NAV_ACC_RAD", 10.0, false).unwrap(); // = the px4 default, but set: kept
+        t.save(&path).unwrap();
+        let text = std::fs::read_to_string(&path).unwrap();
+        let names: Vec<&str> = text
+            .lines()
+            .filter(|l| !l.starts_with('#'))
+            .filter_map(|l| l.split(' ').next())
+            .collect();
+        assert_eq!(names, ["MPC_XY_CRUISE", "NAV_ACC_RAD", "SYS_PROFILE"]);
+        let mut back = ParamTable::new();
+        assert!(back.load(&path).unwrap().is_empty());
+        assert_eq!(back.config(), t.config());
+        back.set("SYS_PROFILE", 0.0, false).unwrap();
+        assert_eq!(back.get("NAV_ACC_RAD"), 10.0, "the user's");
+        assert_eq!(back.get("MPC_ACC_HOR"), 0.3, "the course default");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    /// The profile's own defaults, for a table that differs from them only in what it reverted.
+    #[test]
+    fn profile_defaults_keep_the_profile_only() {
+        let mut t = ParamTable::with_profile(Profile::Px4);
+        t.set("MPC_QX_VEL", 7.0, false).unwrap();
+        let d = t.profile_defaults();
+        assert_eq!(d.profile(), Profile::Px4);
+        assert_eq!(d.get("MPC_QX_VEL"), 500.0);
+        assert_eq!(d.get("MPC_ACC_HOR"), 3.0);
     }
 }
 

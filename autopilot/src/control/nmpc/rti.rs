@@ -491,7 +491,7 @@ impl Nmpc {
                     xr[ix::VX + a] = v[a].clamp(-vmax, vmax);
                 }
                 // The yaw rate the reference turns at (the planner ramps headings within
-                // MPC_YAW_RATE): without it the yaw-rate weight held the turn back, 0.39 rad
+                // MPC_YAWRAUTO_MAX): without it the yaw-rate weight held the turn back, 0.39 rad
                 // behind a 20 deg/s ramp.
                 let wz = (refs(kb).yaw_rad - refs(ka).yaw_rad) / span;
                 xr[ix::WZ] = wz.clamp(-YAW_RATE_FEEDFORWARD_MAX, YAW_RATE_FEEDFORWARD_MAX);

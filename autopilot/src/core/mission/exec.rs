@@ -5,7 +5,7 @@
 use super::item::MissionItem;
 use crate::core::geo::{yaw_enu_from_heading, GeoPoint, LocalOrigin};
 use crate::core::modes::rtl::{Rtl, RtlPhase};
-use crate::core::nav::{land_target, stop_at, NavConfig, NavInput};
+use crate::core::nav::{climb_to, land_target, stop_at, NavConfig, NavInput};
 use crate::core::planner::Target;
 use crate::core::time::VehicleTime;
 use nalgebra::Vector3;
@@ -377,7 +377,7 @@ impl MissionExec {
         let inp = env.inp;
         // The climb is done close to its altitude (the reference stops there exactly).
         if (inp.pos_enu_m.z - to.z).abs() >= env.cfg.accept_radius_m.min(0.1) {
-            targets.push(stop_at(&env.cfg, to, self.yaw_rad));
+            targets.push(climb_to(&env.cfg, to, self.yaw_rad));
             return Flow::Done;
         }
         let dest = self.local(env.fr, &it);

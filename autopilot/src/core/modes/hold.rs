@@ -21,7 +21,10 @@ impl Hold {
     /// velocity now.
     pub fn braking_point(cfg: &NavConfig, reference: &Planner) -> Target {
         let v = reference.vel_enu_m_s;
-        let stop = reference.pos_enu_m + v * v.norm() / (2.0 * cfg.limits.accel_m_s2);
+        let dir = v
+            .try_normalize(1e-12)
+            .unwrap_or_else(nalgebra::Vector3::zeros);
+        let stop = reference.pos_enu_m + v * v.norm() / (2.0 * cfg.limits.accel_along(&dir));
         stop_at(cfg, stop, None)
     }
 
@@ -46,7 +49,7 @@ mod tests {
     #[test]
     fn braking_point_is_ahead_by_v_squared_over_2a() {
         let c = cfg();
-        let a = c.nav.limits.accel_m_s2;
+        let a = c.nav.limits.accel_xy_m_s2;
         // (velocity m/s, expected x of the stop point)
         for (v, x) in [
             (0.0, 1.0),

@@ -53,7 +53,10 @@ impl Offboard {
         if let Some(p) = sp.full_position() {
             let floor = inp.home_enu_m.z - BELOW_GROUND_M;
             let to = Vector3::new(p.x, p.y, p.z.max(floor));
-            out.targets.push(stop_at(&ctx.cfg.nav, to, sp.yaw_rad));
+            // PX4 flies an offboard position within the velocity-controlled modes' limits.
+            let mut t = stop_at(&ctx.cfg.nav, to, sp.yaw_rad);
+            t.limits = ctx.cfg.nav.offboard_limits;
+            out.targets.push(t);
             if sp.yaw_rad.is_none() && sp.yaw_rate_rad_s.is_some() {
                 out.steer = Steer::TargetsYawRate(sp);
             }

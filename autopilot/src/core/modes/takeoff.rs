@@ -3,7 +3,7 @@
 
 use super::{Ctx, ModeOut};
 use crate::core::commander::Event;
-use crate::core::nav::{stop_at, NavConfig};
+use crate::core::nav::{climb_to, NavConfig};
 use crate::core::planner::Target;
 use nalgebra::Vector3;
 
@@ -20,7 +20,7 @@ impl Takeoff {
     /// Climb above `xy` to `alt_m` over the ground level `ground_z`.
     pub fn enter(cfg: &NavConfig, xy: Vector3<f64>, ground_z: f64, alt_m: f64) -> Self {
         Self {
-            target: stop_at(cfg, Vector3::new(xy.x, xy.y, ground_z + alt_m), None),
+            target: climb_to(cfg, Vector3::new(xy.x, xy.y, ground_z + alt_m), None),
         }
     }
 

@@ -78,7 +78,10 @@ impl Vehicle {
     /// Arming: home is where we arm; the reference and the controller start from here.
     pub(super) fn on_armed(&mut self, inp: &NavInput) {
         let x = self.x.unwrap_or_else(State12::zeros);
-        self.home = Some(Home::at(&self.origin, inp.pos_enu_m, x[ix::YAW]));
+        // Arming needs home (pre-arm), and home needs the anchored frame.
+        if let Some(origin) = self.origin {
+            self.home = Some(Home::at(&origin, inp.pos_enu_m, x[ix::YAW]));
+        }
         self.planner = Some(Planner::at_rest(inp.pos_enu_m, x[ix::YAW]));
         self.rearm_controller(&x);
         self.touchdown_s = None;

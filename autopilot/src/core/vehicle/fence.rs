@@ -67,7 +67,8 @@ impl Vehicle {
             return None;
         }
         let pos = Vector3::new(x[ix::X], x[ix::Y], x[ix::Z]);
-        geofence::zone_breach(self.fence.get(), &self.origin, &pos).map(|b| b.to_string())
+        let origin = self.origin.as_ref()?;
+        geofence::zone_breach(self.fence.get(), origin, &pos).map(|b| b.to_string())
     }
 
     /// The breach check of every navigation step in the air, and `GF_ACTION` when a breach
@@ -83,11 +84,12 @@ impl Vehicle {
                 | State::Offboard
         );
         let cfg = self.cfg();
-        let breach = if in_air {
+        let origin = self.home.map(|h| h.origin);
+        let breach = if let (true, Some(origin)) = (in_air, origin) {
             geofence::check(
                 self.fence.get(),
                 &cfg.geofence_limits,
-                &self.origin,
+                &origin,
                 &inp.pos_enu_m,
                 &inp.home_enu_m,
             )
@@ -124,13 +126,16 @@ impl Vehicle {
     /// Where RTL goes (PX4 `RTL_TYPE` 0): the closest of home and the rally points, at home's
     /// ground level; the rally index, None for home.
     fn rtl_destination(&self, inp: &NavInput) -> (Vector3<f64>, Option<usize>) {
-        let home_geo = self.home.map(|h| h.geo).unwrap_or(self.origin.0);
-        let pts: Vec<Vector3<f64>> = self
-            .rally
-            .get()
-            .iter()
-            .map(|p| self.origin.to_enu(&p.to_geo(&home_geo)))
-            .collect();
+        // In flight: home and its frame exist (no rally point is usable without them).
+        let pts: Vec<Vector3<f64>> = match self.home {
+            Some(h) => self
+                .rally
+                .get()
+                .iter()
+                .map(|p| h.origin.to_enu(&p.to_geo(&h.geo)))
+                .collect(),
+            None => vec![],
+        };
         let (mut to, i) = geofence::rtl_destination(&inp.pos_enu_m, &inp.home_enu_m, &pts);
         to.z = inp.home_enu_m.z;
         (to, i)

@@ -43,15 +43,17 @@ impl Vehicle {
     pub fn home(&self) -> Option<&Home> {
         self.home.as_ref()
     }
-    /// Local frame origin.
-    pub fn origin(&self) -> &LocalOrigin {
-        &self.origin
+    /// Local frame origin, once the plant's position anchored it.
+    pub fn origin(&self) -> Option<&LocalOrigin> {
+        self.origin.as_ref()
     }
-    /// Re-anchor the local frame (from the plant's own lat/lon, before arming).
+    /// Anchor (or re-anchor) the local frame at the plant's geodetic origin, before arming.
     pub fn set_origin(&mut self, origin: GeoPoint) {
         if !self.armed() {
-            self.origin = LocalOrigin(origin);
-            self.home = self.home.map(|h| h.reanchored(&self.origin));
+            let o = LocalOrigin(origin);
+            self.origin = Some(o);
+            self.home = self.home.map(|h| h.reanchored(&o));
+            self.set_home_if_none();
         }
     }
     /// The stored mission.

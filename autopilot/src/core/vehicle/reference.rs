@@ -29,6 +29,8 @@ impl Vehicle {
         };
         let started = self.last_control_s.is_some();
         if let Steer::Offboard(sp) = steer {
+            // Velocity-controlled: PX4's maxima (MPC_XY_VEL_MAX, MPC_Z_VEL_MAX_*, MPC_ACC_HOR_MAX).
+            let lim = &cfg.nav.offboard_limits;
             if started {
                 offboard::step_reference(p, &sp, lim, ground_z, ts);
             }

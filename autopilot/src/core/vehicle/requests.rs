@@ -109,13 +109,20 @@ impl Vehicle {
         // The commander's check is pure: ask it before anything else.
         commander::transition(self.state, self.mode, Event::Reposition, &self.ctx())?;
         let cfg = self.cfg();
-        let cur = self.origin.to_geo(&self.hold_here().pos_enu_m);
+        // Flying, so home and its frame exist.
+        let Some(origin) = self.home.map(|h| h.origin) else {
+            return Err(Denied::OutOfRange {
+                what: "reposition",
+                why: "no home yet".into(),
+            });
+        };
+        let cur = origin.to_geo(&self.hold_here().pos_enu_m);
         let g = GeoPoint {
             lat_deg: at[0].unwrap_or(cur.lat_deg),
             lon_deg: at[1].unwrap_or(cur.lon_deg),
             alt_amsl_m: at[2].unwrap_or(cur.alt_amsl_m),
         };
-        let mut to = self.origin.to_enu(&g);
+        let mut to = origin.to_enu(&g);
         if let Some(h) = self.home {
             to.z = to.z.max(h.enu_m.z + 0.5);
             let d = to - h.enu_m;

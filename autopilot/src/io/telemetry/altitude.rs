@@ -17,7 +17,8 @@ pub fn encode(s: &Snapshot) -> Option<MavMessage> {
     Some(MavMessage::ALTITUDE(ALTITUDE_DATA {
         time_usec: s.time_usec,
         altitude_monotonic: up_m as f32,
-        altitude_amsl: (s.origin.0.alt_amsl_m + up_m) as f32,
+        // Silent until the plant's position anchored the frame (the first state, in practice).
+        altitude_amsl: (s.origin?.0.alt_amsl_m + up_m) as f32,
         altitude_local: up_m as f32,
         altitude_relative: (up_m - home_up_m) as f32,
         altitude_terrain: up_m as f32,

@@ -12,12 +12,14 @@ pub const NAME: &str = "GLOBAL_POSITION_INT";
 /// Encode.
 pub fn encode(s: &Snapshot) -> Option<MavMessage> {
     let x = s.x.as_ref()?;
+    // No global position before the plant's anchored the frame.
+    let origin = s.origin.as_ref()?;
     let pos = Vector3::new(x[ix::X], x[ix::Y], x[ix::Z]);
-    let g = s.origin.to_geo(&pos);
+    let g = origin.to_geo(&pos);
     let home_alt = s
         .home
         .map(|h| h.geo.alt_amsl_m)
-        .unwrap_or(s.origin.0.alt_amsl_m);
+        .unwrap_or(origin.0.alt_amsl_m);
     Some(MavMessage::GLOBAL_POSITION_INT(GLOBAL_POSITION_INT_DATA {
         time_boot_ms: s.time_boot_ms(),
         lat: (g.lat_deg * 1e7).round() as i32, // deg -> 1e-7 deg

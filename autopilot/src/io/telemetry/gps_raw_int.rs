@@ -12,7 +12,11 @@ pub const NAME: &str = "GPS_RAW_INT";
 /// Encode.
 pub fn encode(s: &Snapshot) -> Option<MavMessage> {
     let x = s.x.as_ref()?;
-    let g = s.origin.to_geo(&Vector3::new(x[ix::X], x[ix::Y], x[ix::Z]));
+    // No fix before the plant's position anchored the frame.
+    let g = s
+        .origin
+        .as_ref()?
+        .to_geo(&Vector3::new(x[ix::X], x[ix::Y], x[ix::Z]));
     let v = (x[ix::VX].powi(2) + x[ix::VY].powi(2)).sqrt();
     let cog = if v > 0.1 {
         heading_from_yaw_enu(x[ix::VY].atan2(x[ix::VX])).to_degrees() * 100.0

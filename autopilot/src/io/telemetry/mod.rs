@@ -43,8 +43,9 @@ pub struct Snapshot {
     pub critical: bool,
     /// State estimate.
     pub x: Option<State12>,
-    /// Local frame origin.
-    pub origin: LocalOrigin,
+    /// Local frame origin, once the plant's position anchored it (None: no global position,
+    /// and the global streams stay silent).
+    pub origin: Option<LocalOrigin>,
     /// Home.
     pub home: Option<Home>,
     /// Landed state.
@@ -92,7 +93,7 @@ impl Snapshot {
             mode: v.mode(),
             critical,
             x: v.estimate().copied(),
-            origin: *v.origin(),
+            origin: v.origin().copied(),
             home: v.home().copied(),
             landed: v.landed_state(),
             mission_seq: v.mission_current(),
@@ -120,11 +121,11 @@ impl Snapshot {
             mode: NavMode::Hold,
             critical: false,
             x,
-            origin: LocalOrigin(GeoPoint {
+            origin: Some(LocalOrigin(GeoPoint {
                 lat_deg: 47.4,
                 lon_deg: 8.5,
                 alt_amsl_m: 488.0,
-            }),
+            })),
             home: None,
             landed: LandedState::OnGround,
             mission_seq: 0,

@@ -15,7 +15,8 @@ pub fn encode(s: &Snapshot) -> Option<MavMessage> {
     Some(MavMessage::VFR_HUD(VFR_HUD_DATA {
         airspeed: gs as f32,
         groundspeed: gs as f32,
-        alt: (s.origin.0.alt_amsl_m + x[ix::Z]) as f32,
+        // Silent until the plant's position anchored the frame (the first state, in practice).
+        alt: (s.origin?.0.alt_amsl_m + x[ix::Z]) as f32,
         climb: x[ix::VZ] as f32,
         heading: heading_from_yaw_enu(x[ix::YAW]).to_degrees().round() as i16 % 360,
         throttle: (s.rotor_sum / 6.0 * 100.0).round().clamp(0.0, 100.0) as u16, // of 4 x 1.5

@@ -16,19 +16,26 @@ fn the_default_table_is_what_the_code_used_before() {
         speed_xy_m_s: 2.0,
         speed_up_m_s: 1.0,
         speed_down_m_s: 0.7,
-        accel_m_s2: 0.3,
+        accel_xy_m_s2: 0.3,
+        accel_up_m_s2: 0.3,
+        accel_down_m_s2: 0.3,
         yaw_rate_rad_s: 20f64.to_radians(),
     };
     let want = Config {
+        profile: Profile::Course,
         controller: ControllerConfig {
             kind: ControllerKind::Linear,
             // One tuning, not two that drift apart: control's defaults are the table's.
             switcher: SwitcherConfig::default(),
+            tilt_max_rad: None,
         },
         nav: NavConfig {
             limits,
+            // The course profile: the same limits for offboard as for the autonomous modes.
+            offboard_limits: limits,
             accept_radius_m: 1.0,
             takeoff_alt_m: 2.5,
+            takeoff_speed_m_s: 1.0,
             rtl_alt_m: 5.0,
             land_speed_m_s: 0.5,
         },
@@ -124,8 +131,16 @@ fn sentinels_become_options_and_units_are_converted() {
     let c = with("MPC_SOLVE_FRAC", 3.0).controller.switcher;
     assert_eq!(c.nmpc.time_limit_s, Some(0.99 * 0.1));
     // deg/s -> rad/s.
-    let c = with("MPC_YAW_RATE", 90.0);
+    let c = with("MPC_YAWRAUTO_MAX", 90.0);
     assert_eq!(c.nav.limits.yaw_rate_rad_s, std::f64::consts::FRAC_PI_2);
+    // MPC_TILTMAX_AIR: 0 (course) is the seed's limits, else degrees to the NMPC's constraint.
+    assert_eq!(off.nmpc.tilt_limit_rad, None);
+    let c = with("MPC_TILTMAX_AIR", 45.0).controller;
+    assert_eq!(c.tilt_max_rad, Some(std::f64::consts::FRAC_PI_4));
+    assert_eq!(
+        c.switcher.nmpc.tilt_limit_rad,
+        Some(std::f64::consts::FRAC_PI_4)
+    );
     // MPC_TS reaches both controllers.
     let c = with("MPC_TS", 0.05).controller.switcher;
     assert_eq!((c.cascade.ts_s, c.nmpc.ts_s), (0.05, 0.05));
@@ -178,4 +193,41 @@ fn declared_names_are_found_at_their_index() {
         assert_eq!(declared(d.name), i);
         assert_eq!(ParamTable::index_of(d.name), Some(i));
     }
+}
+
+/// The px4 profile: PX4's defaults and their meanings, horizontal and vertical apart; the
+/// offboard (velocity-controlled) limits are PX4's maxima.
+#[test]
+fn the_px4_profile_is_pxs_default_envelope() {
+    let c = ParamTable::with_profile(Profile::Px4).config().clone();
+    assert_eq!(c.profile, Profile::Px4);
+    let auto = c.nav.limits;
+    assert_eq!(
+        (auto.speed_xy_m_s, auto.speed_up_m_s, auto.speed_down_m_s),
+        (5.0, 3.0, 1.5)
+    );
+    assert_eq!(
+        (auto.accel_xy_m_s2, auto.accel_up_m_s2, auto.accel_down_m_s2),
+        (3.0, 4.0, 3.0)
+    );
+    assert_eq!(auto.yaw_rate_rad_s, 60f64.to_radians());
+    let off = c.nav.offboard_limits;
+    assert_eq!(
+        (off.speed_xy_m_s, off.speed_up_m_s, off.speed_down_m_s),
+        (12.0, 3.0, 1.5)
+    );
+    assert_eq!(off.accel_xy_m_s2, 5.0);
+    assert_eq!(
+        (c.nav.accept_radius_m, c.nav.rtl_alt_m, c.nav.takeoff_alt_m),
+        (10.0, 60.0, 2.5)
+    );
+    assert_eq!((c.nav.takeoff_speed_m_s, c.nav.land_speed_m_s), (1.5, 0.7));
+    assert_eq!(c.controller.tilt_max_rad, Some(45f64.to_radians()));
+    // Everything else (the controllers' tuning, the failsafes) is the course profile's.
+    let course = ParamTable::new().config().clone();
+    assert_eq!(c.failsafe, course.failsafe);
+    assert_eq!(
+        c.controller.switcher.cascade,
+        course.controller.switcher.cascade
+    );
 }
