@@ -33,7 +33,7 @@ pub struct DemoArgs {
     pub profile: Profile,
     /// Home as LAT,LON,ALT (deg, deg, m AMSL) [default: the course's, EPFL 46.5191,6.5668,400,
     /// for the course profile; PX4 SITL's, or PX4_HOME_*, for px4].
-    #[arg(long, value_parser = crate::profile::parse_home, allow_negative_numbers = true)]
+    #[arg(long, value_parser = crate::profile::parse_home, allow_hyphen_values = true)]
     pub home: Option<GeoPoint>,
     /// Extra payload added to the plant during the flight, kg (the seed's case is about 1.1).
     #[arg(long)]

@@ -45,7 +45,7 @@ pub struct SimArgs {
     pub profile: Profile,
     /// Home as LAT,LON,ALT (deg, deg, m AMSL) [default: PX4 SITL's, 47.397742,8.545594,488, moved
     /// by PX4_HOME_LAT / PX4_HOME_LON / PX4_HOME_ALT as PX4 SITL does; the course profile: EPFL].
-    #[arg(long, value_parser = crate::profile::parse_home, allow_negative_numbers = true)]
+    #[arg(long, value_parser = crate::profile::parse_home, allow_hyphen_values = true)]
     pub home: Option<GeoPoint>,
     /// Extra autopilot arguments, e.g. `--autopilot-arg=--param --autopilot-arg=MPC_CONTROLLER=1`.
     #[arg(long = "autopilot-arg", allow_hyphen_values = true)]

@@ -35,7 +35,7 @@ pub struct Args {
     /// Home position as LAT,LON,ALT (degrees, degrees, metres AMSL); the vehicle starts landed
     /// there [default: PX4 SITL's, 47.397742,8.545594,488, each part moved by the environment
     /// variables PX4_HOME_LAT, PX4_HOME_LON, PX4_HOME_ALT as PX4 SITL does].
-    #[arg(long, value_parser = parse_home)]
+    #[arg(long, value_parser = parse_home, allow_hyphen_values = true)]
     pub home: Option<GeoPoint>,
     /// Extra payload mass, kg, added at --payload-at.
     #[arg(long, default_value_t = 0.0)]
@@ -299,6 +299,8 @@ mod tests {
         assert!(a.validate().is_ok());
         assert!(Args::try_parse_from(["sitl-plant", "--wind-n", "1,2"]).is_err());
         assert!(Args::try_parse_from(["sitl-plant", "--home", "nan,1,2"]).is_err());
+        let south_west = Args::parse_from(["sitl-plant", "--home", "-22.0,-47.9,847"]);
+        assert_eq!(south_west.home().unwrap().lon_deg, -47.9);
         let bad = Args::parse_from(["sitl-plant", "--rate-hz", "0"]);
         assert!(bad.validate().is_err());
     }

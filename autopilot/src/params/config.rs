@@ -263,9 +263,13 @@ fn nav(r: &mut Reader) -> NavConfig {
     let accel_up_m_s2 = read!(r, "MPC_ACC_UP_MAX");
     let accel_down_m_s2 = read!(r, "MPC_ACC_DOWN_MAX");
     let yaw_rate_rad_s = read!(r, "MPC_YAWRAUTO_MAX").to_radians();
+    let cruise_m_s = read!(r, "MPC_XY_CRUISE");
+    let vel_max_m_s = read!(r, "MPC_XY_VEL_MAX");
     NavConfig {
         limits: Limits {
-            speed_xy_m_s: read!(r, "MPC_XY_CRUISE"),
+            // PX4: MPC_XY_VEL_MAX caps every horizontal speed, the cruise speed too (MAVSDK's
+            // classic `set_maximum_speed` sets it).
+            speed_xy_m_s: cruise_m_s.min(vel_max_m_s),
             speed_up_m_s: read!(r, "MPC_Z_V_AUTO_UP"),
             speed_down_m_s: read!(r, "MPC_Z_V_AUTO_DN"),
             accel_xy_m_s2: read!(r, "MPC_ACC_HOR"),
@@ -274,7 +278,7 @@ fn nav(r: &mut Reader) -> NavConfig {
             yaw_rate_rad_s,
         },
         offboard_limits: Limits {
-            speed_xy_m_s: read!(r, "MPC_XY_VEL_MAX"),
+            speed_xy_m_s: vel_max_m_s,
             speed_up_m_s: read!(r, "MPC_Z_VEL_MAX_UP"),
             speed_down_m_s: read!(r, "MPC_Z_VEL_MAX_DN"),
             accel_xy_m_s2: read!(r, "MPC_ACC_HOR_MAX"),

@@ -132,7 +132,8 @@ impl MissionExec {
     fn cfg_with_speed(&self, cfg: &NavConfig) -> NavConfig {
         let mut c = *cfg;
         if let Some(v) = self.speed_xy_m_s {
-            c.limits.speed_xy_m_s = v;
+            // Within MPC_XY_VEL_MAX, as PX4.
+            c.limits.speed_xy_m_s = v.min(c.offboard_limits.speed_xy_m_s);
         }
         c
     }

@@ -41,7 +41,8 @@ impl VehicleConfig {
         let c = p.config();
         let mut nav = c.nav;
         if let Some(v) = speed_override_m_s {
-            nav.limits.speed_xy_m_s = v;
+            // Within MPC_XY_VEL_MAX, as PX4 (the navigator's cruise speed is constrained by it).
+            nav.limits.speed_xy_m_s = v.min(nav.offboard_limits.speed_xy_m_s);
         }
         Self {
             nav,

@@ -97,12 +97,12 @@ fn the_table_rebuilds_its_configuration_once_per_change() {
     let g = t.generation();
     t.set("MPC_XY_CRUISE", 2.0, false).unwrap();
     assert_eq!(t.generation(), g, "the same value is no change");
-    t.set("MPC_XY_CRUISE", 3.5, true).unwrap();
-    assert_eq!(t.config().nav.limits.speed_xy_m_s, 3.5);
+    t.set("MPC_XY_CRUISE", 1.5, true).unwrap();
+    assert_eq!(t.config().nav.limits.speed_xy_m_s, 1.5);
     assert!(t.set("MPC_XY_CRUISE", 99.0, true).is_err());
     assert_eq!(
         t.config().nav.limits.speed_xy_m_s,
-        3.5,
+        1.5,
         "a refusal changes nothing"
     );
     t.restore(declared("MPC_XY_CRUISE"), 2.0);
@@ -223,6 +223,10 @@ fn the_px4_profile_is_pxs_default_envelope() {
     );
     assert_eq!((c.nav.takeoff_speed_m_s, c.nav.land_speed_m_s), (1.5, 0.7));
     assert_eq!(c.controller.tilt_max_rad, Some(45f64.to_radians()));
+    // MPC_XY_VEL_MAX caps the cruise speed too (MAVSDK's classic set_maximum_speed sets it).
+    let mut t = ParamTable::with_profile(Profile::Px4);
+    t.set("MPC_XY_VEL_MAX", 2.0, false).unwrap();
+    assert_eq!(t.config().nav.limits.speed_xy_m_s, 2.0);
     // Everything else (the controllers' tuning, the failsafes) is the course profile's.
     let course = ParamTable::new().config().clone();
     assert_eq!(c.failsafe, course.failsafe);
