@@ -19,7 +19,7 @@ import pytest
 from mpc_gcs.link import Link, LinkError, mav
 from pymavlink import mavutil
 
-PARAM = "MPC_XY_CRUISE"  # a runtime parameter, range [0.1, 10]
+PARAM = "MPC_XY_CRUISE"  # a runtime parameter, range [0.1, 20]
 
 
 @pytest.fixture
