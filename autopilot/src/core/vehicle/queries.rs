@@ -163,3 +163,39 @@ impl Vehicle {
         self.offboard.latest()
     }
 }
+
+#[cfg(test)]
+mod origin_tests {
+    use super::*;
+    use crate::core::time::VehicleTime;
+    use crate::params::ParamTable;
+
+    const PLANT: GeoPoint = GeoPoint {
+        lat_deg: -22.001333,
+        lon_deg: -47.934152,
+        alt_amsl_m: 847.0,
+    };
+
+    /// Issue 12: no origin of its own. Before the plant's position anchors the frame there is no
+    /// home (so no arming) and no global position; after, home is the plant's, whichever of
+    /// the first state and the anchor came first (a paused plant re-sends its first state).
+    #[test]
+    fn no_home_and_no_global_position_before_the_plant_anchors_the_frame() {
+        for anchor_first in [false, true] {
+            let mut v = Vehicle::unanchored(ParamTable::new());
+            if anchor_first {
+                v.set_origin(PLANT);
+                assert!(v.home().is_none(), "no state yet");
+            }
+            v.on_state(VehicleTime::ZERO, State12::zeros());
+            if !anchor_first {
+                assert!(v.origin().is_none() && v.home().is_none());
+                assert!(!v.prearm().armable(), "no home, no arming");
+                v.set_origin(PLANT);
+            }
+            let h = v.home().expect("home once both are known");
+            assert_eq!(h.geo, PLANT);
+            assert_eq!(v.origin(), Some(&LocalOrigin(PLANT)));
+        }
+    }
+}

@@ -33,3 +33,20 @@ pub fn encode(s: &Snapshot) -> Option<MavMessage> {
         hdg: (heading_from_yaw_enu(x[ix::YAW]).to_degrees() * 100.0).round() as u16 % 36000, // rad -> cdeg
     }))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use quad_model::State12;
+
+    /// No global position before the plant's position anchored the frame (issue 12: a default
+    /// origin gave a position 180 km away at -88 m).
+    #[test]
+    fn silent_until_the_frame_is_anchored() {
+        let mut s = Snapshot::example(Some(State12::zeros()));
+        assert!(encode(&s).is_some());
+        s.origin = None;
+        assert!(encode(&s).is_none());
+        assert!(super::super::gps_raw_int::encode(&s).is_none());
+    }
+}
