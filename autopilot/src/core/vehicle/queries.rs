@@ -43,15 +43,17 @@ impl Vehicle {
     pub fn home(&self) -> Option<&Home> {
         self.home.as_ref()
     }
-    /// Local frame origin.
-    pub fn origin(&self) -> &LocalOrigin {
-        &self.origin
+    /// Local frame origin, once the plant's position anchored it.
+    pub fn origin(&self) -> Option<&LocalOrigin> {
+        self.origin.as_ref()
     }
-    /// Re-anchor the local frame (from the plant's own lat/lon, before arming).
+    /// Anchor (or re-anchor) the local frame at the plant's geodetic origin, before arming.
     pub fn set_origin(&mut self, origin: GeoPoint) {
         if !self.armed() {
-            self.origin = LocalOrigin(origin);
-            self.home = self.home.map(|h| h.reanchored(&self.origin));
+            let o = LocalOrigin(origin);
+            self.origin = Some(o);
+            self.home = self.home.map(|h| h.reanchored(&o));
+            self.set_home_if_none();
         }
     }
     /// The stored mission.
@@ -159,5 +161,41 @@ impl Vehicle {
     /// The newest offboard setpoint (local ENU), if any.
     pub fn offboard_latest(&self) -> Option<&Setpoint> {
         self.offboard.latest()
+    }
+}
+
+#[cfg(test)]
+mod origin_tests {
+    use super::*;
+    use crate::core::time::VehicleTime;
+    use crate::params::ParamTable;
+
+    const PLANT: GeoPoint = GeoPoint {
+        lat_deg: -22.001333,
+        lon_deg: -47.934152,
+        alt_amsl_m: 847.0,
+    };
+
+    /// Issue 12: no origin of its own. Before the plant's position anchors the frame there is no
+    /// home (so no arming) and no global position; after, home is the plant's, whichever of
+    /// the first state and the anchor came first (a paused plant re-sends its first state).
+    #[test]
+    fn no_home_and_no_global_position_before_the_plant_anchors_the_frame() {
+        for anchor_first in [false, true] {
+            let mut v = Vehicle::unanchored(ParamTable::new());
+            if anchor_first {
+                v.set_origin(PLANT);
+                assert!(v.home().is_none(), "no state yet");
+            }
+            v.on_state(VehicleTime::ZERO, State12::zeros());
+            if !anchor_first {
+                assert!(v.origin().is_none() && v.home().is_none());
+                assert!(!v.prearm().armable(), "no home, no arming");
+                v.set_origin(PLANT);
+            }
+            let h = v.home().expect("home once both are known");
+            assert_eq!(h.geo, PLANT);
+            assert_eq!(v.origin(), Some(&LocalOrigin(PLANT)));
+        }
     }
 }

@@ -216,21 +216,25 @@ fn local_position(s: &Snapshot) -> Option<Record> {
     let x = s.x.as_ref()?;
     let p = enu_to_ned(&x.fixed_rows::<3>(ix::X).into_owned());
     let v = enu_to_ned(&x.fixed_rows::<3>(ix::VX).into_owned());
-    let o = &s.origin.0;
+    // Before the plant's position anchored the frame there is no reference (PX4: xy_global and
+    // z_global false, the ref fields 0).
+    let o = s.origin.as_ref().map(|o| o.0);
+    let (lat, lon, alt) = o.map_or((0.0, 0.0, 0.0), |o| (o.lat_deg, o.lon_deg, o.alt_amsl_m));
+    let global = o.is_some();
     Some(
         Record::new(s.time_usec)
             .u64(s.time_usec)
-            .f64(o.lat_deg)
-            .f64(o.lon_deg)
+            .f64(lat)
+            .f64(lon)
             .f32s(&[p.x, p.y, p.z, v.x, v.y, v.z])
             .f32(wrap_pi(heading_from_yaw_enu(x[ix::YAW])))
-            .f32(o.alt_amsl_m)
+            .f32(alt)
             .bool(true)
             .bool(true)
             .bool(true)
             .bool(true)
-            .bool(true)
-            .bool(true),
+            .bool(global)
+            .bool(global),
     )
 }
 
@@ -254,7 +258,10 @@ fn angular_velocity(s: &Snapshot) -> Option<Record> {
 
 fn global_position(s: &Snapshot) -> Option<Record> {
     let x = s.x.as_ref()?;
-    let g = GeoPoint::from_local_enu(&s.origin.0, &x.fixed_rows::<3>(ix::X).into_owned());
+    let g = GeoPoint::from_local_enu(
+        &s.origin.as_ref()?.0,
+        &x.fixed_rows::<3>(ix::X).into_owned(),
+    );
     Some(
         Record::new(s.time_usec)
             .u64(s.time_usec)

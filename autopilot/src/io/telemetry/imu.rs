@@ -50,7 +50,8 @@ pub fn sample(s: &Snapshot) -> Option<ImuSample> {
     let x = s.x.as_ref()?;
     let n = NedFrdState::from_state(x);
     let mg = |v: i16| f64::from(v) * STANDARD_G_M_S2 / 1000.0;
-    let alt_m = s.origin.0.alt_amsl_m + x[ix::Z];
+    // The barometer needs the altitude above sea level: no sample before the frame is anchored.
+    let alt_m = s.origin.as_ref()?.0.alt_amsl_m + x[ix::Z];
     Some(ImuSample {
         time_usec: s.time_usec,
         accel_frd_m_s2: Vector3::new(mg(gt.xacc), mg(gt.yacc), mg(gt.zacc)),
