@@ -14,5 +14,6 @@ pub mod notice;
 pub mod offboard;
 pub mod origin;
 pub mod planner;
+pub mod sticks;
 pub mod time;
 pub mod vehicle;

@@ -12,6 +12,7 @@
 pub mod config;
 mod enter;
 mod fence;
+mod inputs;
 mod lifecycle;
 mod queries;
 mod reference;
@@ -27,11 +28,14 @@ use crate::core::land_detector::LandDetector;
 use crate::core::mission::exec::Frame;
 use crate::core::mission::item::ItemPos;
 use crate::core::mission::MissionStore;
+use crate::core::modes::follow_target::TargetFix;
+use crate::core::modes::orbit::OrbitRequest;
 use crate::core::modes::{Activity, Ctx};
 use crate::core::nav::NavInput;
 use crate::core::notice::{Notice, Severity};
 use crate::core::offboard::Stream;
 use crate::core::planner::{Planner, Target};
+use crate::core::sticks::StickStream;
 use crate::core::time::VehicleTime;
 use crate::params::ParamTable;
 use config::VehicleConfig;
@@ -39,6 +43,7 @@ use nalgebra::Vector3;
 use quad_model::{ix, Input4, State12};
 
 pub use crate::core::home::Home;
+pub use inputs::OrbitStatus;
 pub use lifecycle::ControlStats;
 pub use requests::Request;
 pub use stores::MissionState;
@@ -90,6 +95,9 @@ pub struct Vehicle {
     pending_takeoff_alt: Option<f64>,
     pending_reposition: Option<Target>,
     offboard: Stream,
+    sticks: StickStream,
+    follow_fix: Option<TargetFix>,
+    pending_orbit: Option<OrbitRequest>,
     /// Test hook: the next control step panics inside the controller.
     #[cfg(test)]
     inject_panic: bool,
@@ -131,6 +139,9 @@ impl Vehicle {
             pending_takeoff_alt: None,
             pending_reposition: None,
             offboard: Stream::default(),
+            sticks: StickStream::default(),
+            follow_fix: None,
+            pending_orbit: None,
             #[cfg(test)]
             inject_panic: false,
         };
@@ -157,6 +168,7 @@ impl Vehicle {
             prearm: self.prearm(),
             has_mission: !self.mission.is_empty(),
             offboard_signal: self.offboard_signal(),
+            manual_control: self.fresh_sticks().is_some(),
         }
     }
 
@@ -252,6 +264,9 @@ impl Vehicle {
             offboard: (self.offboard.fresh(self.now_s, cfg.offboard_loss_t_s))
                 .then(|| self.offboard.latest().copied())
                 .flatten(),
+            sticks: self.fresh_sticks(),
+            follow_target: self.follow_fix,
+            ts_s: ts,
         };
         let mut out = self.activity.step(&ctx);
         self.notes.append(&mut out.notes);
@@ -302,7 +317,7 @@ impl Vehicle {
         if from_ground
             && matches!(
                 self.state,
-                State::Takeoff | State::Mission | State::Offboard
+                State::Takeoff | State::Mission | State::Offboard | State::Posctl | State::Altctl
             )
         {
             // Taking off from the ground: the reference starts where the vehicle is.

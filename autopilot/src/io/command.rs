@@ -138,7 +138,7 @@ fn from_request(v: &mut Vehicle, r: Request) -> Reply {
     match v.request(r) {
         Ok(()) => ok(),
         // PX4 answers a mode its checks cannot run now (no offboard stream) as temporary.
-        Err(e @ Denied::NoOffboardSignal(_)) => {
+        Err(e @ (Denied::NoOffboardSignal(_) | Denied::NoManualControl(_))) => {
             refuse(MavResult::MAV_RESULT_TEMPORARILY_REJECTED, e.to_string())
         }
         Err(e) => refuse(MavResult::MAV_RESULT_DENIED, e.to_string()),
@@ -162,6 +162,7 @@ pub fn handle(v: &mut Vehicle, rates: &mut RateTable, c: &Cmd) -> Reply {
         MAV_CMD_MISSION_START => mission_start(v, c),
         MAV_CMD_DO_CHANGE_SPEED => change_speed(v, c),
         MAV_CMD_DO_REPOSITION => reposition(v, c),
+        MAV_CMD_DO_ORBIT => orbit(v, c),
         MAV_CMD_REQUEST_MESSAGE => request_message(v, c),
         MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES => Reply {
             follow: vec![Follow::AutopilotVersion],
@@ -246,7 +247,7 @@ pub fn set_px4_mode(v: &mut Vehicle, main: u8, sub: u8) -> Reply {
         None => refuse(
             MavResult::MAV_RESULT_DENIED,
             format!(
-                "mode {main}/{sub} not supported (hold, mission, RTL, land, takeoff, offboard)"
+                "mode {main}/{sub} not supported (hold, mission, RTL, land, takeoff, offboard, position, altitude, orbit, follow target)"
             ),
         ),
     }
@@ -321,6 +322,75 @@ fn reposition(v: &mut Vehicle, c: &Cmd) -> Reply {
             heading_rad: heading,
         },
     )
+}
+
+/// DO_ORBIT as PX4's FlightTaskOrbit reads it: p1 radius (sign: clockwise positive), p2
+/// tangential speed, p3 ORBIT_YAW_BEHAVIOUR (5 unchanged), p5 / p6 centre (COMMAND_INT x / y in
+/// 1e-7 deg, INT32_MAX or 0 / 0 unset; COMMAND_LONG degrees), p7 altitude AMSL (whatever the
+/// COMMAND_INT frame, as PX4); NaN (unset) keeps the orbit's value, or PX4's default when not
+/// orbiting yet (1 m, 1 m/s, front to centre, around the vehicle at its altitude).
+fn orbit(v: &mut Vehicle, c: &Cmd) -> Reply {
+    use crate::core::geo::GeoPoint;
+    use crate::core::modes::orbit::{OrbitRequest, YawBehaviour};
+    let yaw = match finite(c.p[2]) {
+        None => None,
+        Some(5.0) => None,
+        Some(y) => match (y.fract() == 0.0 && (0.0..5.0).contains(&y))
+            .then(|| YawBehaviour::from_code(y as u8))
+            .flatten()
+        {
+            Some(b) => Some(b),
+            None => {
+                return refuse(
+                    MavResult::MAV_RESULT_DENIED,
+                    format!("DO_ORBIT: yaw behaviour {y} is not an ORBIT_YAW_BEHAVIOUR"),
+                )
+            }
+        },
+    };
+    let (lat, lon, alt) = match c.pos {
+        Pos::Int(_, x, y, z) => {
+            let unset = x == i32::MAX || x == i32::MIN || (x == 0 && y == 0);
+            let ll = (!unset).then_some((x as f64 * 1e-7, y as f64 * 1e-7));
+            (ll.map(|l| l.0), ll.map(|l| l.1), finite(z))
+        }
+        Pos::Long([lat, lon, alt]) => match (finite(lat), finite(lon)) {
+            (Some(a), Some(b)) => (Some(a), Some(b), finite(alt)),
+            _ => (None, None, finite(alt)),
+        },
+    };
+    if lat.is_some_and(|l| !(-90.0..=90.0).contains(&l))
+        || lon.is_some_and(|l| !(-180.0..=180.0).contains(&l))
+    {
+        return refuse(
+            MavResult::MAV_RESULT_DENIED,
+            "DO_ORBIT: latitude/longitude out of range",
+        );
+    }
+    let o = *v.origin();
+    let centre_xy_m = lat.zip(lon).map(|(lat_deg, lon_deg)| {
+        let p = o.to_enu(&GeoPoint {
+            lat_deg,
+            lon_deg,
+            alt_amsl_m: o.0.alt_amsl_m,
+        });
+        (p.x, p.y)
+    });
+    let z_m = alt.map(|a| {
+        o.to_enu(&GeoPoint {
+            alt_amsl_m: a,
+            ..o.0
+        })
+        .z
+    });
+    let req = OrbitRequest {
+        radius_m: finite(c.p[0]),
+        speed_m_s: finite(c.p[1]),
+        yaw,
+        centre_xy_m,
+        z_m,
+    };
+    from_request(v, Request::Orbit(req))
 }
 
 fn request_message(v: &Vehicle, c: &Cmd) -> Reply {

@@ -11,8 +11,9 @@
 //!   [`signing_key_file`] keeps the key.
 //! - [`command`], [`mission_protocol`], [`param_protocol`], [`offboard`] (wire parsing in
 //!   [`offboard_parse`]): the microservices (pure).
-//! - [`set_mode`], [`ping`], [`ftp`] (a NAK), [`autopilot_version`], [`setup_signing`]: the
-//!   single-message handlers (pure: message in, reply out).
+//! - [`set_mode`], [`ping`], [`ftp`] (a NAK), [`autopilot_version`], [`setup_signing`],
+//!   [`manual_control`] (sticks), [`follow_target`] (follow-me): the single-message handlers
+//!   (pure: message in, reply out).
 //! - [`telemetry`]: one file per stream, the per-link rate table and the telemetry clock.
 //! - [`statustext`]: a core notice as STATUSTEXT frames.
 //! - [`text_budget`]: the rate limit on STATUSTEXTs that answer ground-station traffic.
@@ -21,8 +22,10 @@
 
 pub mod autopilot_version;
 pub mod command;
+pub mod follow_target;
 pub mod ftp;
 pub mod gcs_link;
+pub mod manual_control;
 pub mod mission_protocol;
 pub mod offboard;
 pub mod offboard_parse;

@@ -17,6 +17,7 @@ use super::telemetry::clock::TelemetryClock;
 use super::telemetry::{self, heartbeat, Snapshot, STREAMS};
 use super::text_budget::{TextBudget, Verdict as TextVerdict};
 use super::wire::{self, Encoder, Identity, Inbound, Signer, Unparsed};
+use super::{follow_target, manual_control};
 use super::{ftp, param_protocol, ping, set_mode, setup_signing};
 use super::{signing_key_file, statustext};
 use crate::core::battery::Battery;
@@ -41,6 +42,8 @@ struct Shell {
     plant_enc: Encoder,
     mission: MissionProtocol,
     offboard: Offboard,
+    manual_control: manual_control::ManualControl,
+    follow_target: follow_target::FollowTarget,
     params_file: Option<PathBuf>,
     signing: Signing,
     signing_file: Option<PathBuf>,
@@ -91,6 +94,8 @@ pub async fn run(cfg: Config, shutdown: impl Future<Output = ()>) -> Result<(), 
         plant_enc: Encoder::new(id),
         mission: MissionProtocol::default(),
         offboard: Offboard::default(),
+        manual_control: Default::default(),
+        follow_target: Default::default(),
         params_file: cfg.params_file,
         signing: Signing::new(key, key_ticks),
         signing_file,
@@ -487,6 +492,17 @@ impl Shell {
             m if offboard::is_setpoint(m) => {
                 if let Some(n) = self.offboard.on_message(&mut self.v, m, now) {
                     self.text(n);
+                }
+            }
+            MavMessage::MANUAL_CONTROL(m) => {
+                let sysid = self.id.sysid;
+                if let Some(n) = self.manual_control.on_message(&mut self.v, m, sysid, now) {
+                    self.reply_text(n);
+                }
+            }
+            MavMessage::FOLLOW_TARGET(m) => {
+                if let Some(n) = self.follow_target.on_message(&mut self.v, m, now) {
+                    self.reply_text(n);
                 }
             }
             MavMessage::REQUEST_DATA_STREAM(m) => self.links[link].rates.request_data_stream(m),

@@ -10,11 +10,13 @@ use super::defs::DEFS;
 use super::ParamTable;
 use crate::control::nmpc::{ControllerKind, NmpcConfig, SwitcherConfig};
 use crate::control::CascadeConfig;
-use crate::core::commander::{GcsLossAction, OffboardLossAction};
+use crate::core::commander::{GcsLossAction, ManualLossAction, OffboardLossAction};
 use crate::core::geofence::{Action as FenceAction, SimpleLimits};
 use crate::core::mission::ValidationLimits;
+use crate::core::modes::follow_target::{AltitudeMode, FollowConfig};
 use crate::core::nav::NavConfig;
 use crate::core::planner::Limits;
+use crate::core::sticks::StickConfig;
 
 /// Everything the vehicle and the shell read from the parameters.
 #[derive(Clone, Debug, PartialEq)]
@@ -33,6 +35,22 @@ pub struct Config {
     pub failsafe: FailsafeConfig,
     /// The simulated battery.
     pub battery: BatteryConfig,
+    /// Sticks, their loss, orbit and follow-me.
+    pub modes: ModesConfig,
+}
+
+/// Manual control, orbit and follow-me (PX4's parameters for them).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ModesConfig {
+    /// `MAN_DEADZONE`, the expos, `MPC_VEL_MANUAL`, `MPC_MAN_Y_MAX`, `MPC_MAN_TILT_MAX`,
+    /// `COM_RC_LOSS_T`, `COM_RC_IN_MODE`.
+    pub sticks: StickConfig,
+    /// `NAV_RCL_ACT`: what POSCTL / ALTCTL do when the sticks are lost.
+    pub manual_loss_action: ManualLossAction,
+    /// `MC_ORBIT_RAD_MAX`, m.
+    pub orbit_radius_max_m: f64,
+    /// `FLW_TGT_*`.
+    pub follow: FollowConfig,
 }
 
 /// The position controller.
@@ -188,6 +206,49 @@ fn build(r: &mut Reader) -> Config {
         battery: BatteryConfig {
             capacity_mah: read!(r, "BAT_CAPACITY"),
         },
+        modes: modes(r),
+    }
+}
+
+fn modes(r: &mut Reader) -> ModesConfig {
+    let rc_in_mode = read!(r, "COM_RC_IN_MODE") as i64;
+    ModesConfig {
+        sticks: StickConfig {
+            deadzone: read!(r, "MAN_DEADZONE"),
+            expo_xy: read!(r, "MPC_XY_MAN_EXPO"),
+            expo_z: read!(r, "MPC_Z_MAN_EXPO"),
+            expo_yaw: read!(r, "MPC_YAW_EXPO"),
+            vel_manual_m_s: read!(r, "MPC_VEL_MANUAL"),
+            yaw_rate_max_rad_s: read!(r, "MPC_MAN_Y_MAX").to_radians(),
+            tilt_max_rad: read!(r, "MPC_MAN_TILT_MAX").to_radians(),
+            loss_t_s: read!(r, "COM_RC_LOSS_T"),
+            accept_mavlink: matches!(rc_in_mode, 1..=3),
+        },
+        manual_loss_action: manual_loss_action(read!(r, "NAV_RCL_ACT") as i64),
+        orbit_radius_max_m: read!(r, "MC_ORBIT_RAD_MAX"),
+        follow: FollowConfig {
+            height_m: read!(r, "FLW_TGT_HT"),
+            distance_m: read!(r, "FLW_TGT_DST"),
+            angle_rad: read!(r, "FLW_TGT_FA").to_radians(),
+            responsiveness: read!(r, "FLW_TGT_RS"),
+            altitude_mode: match read!(r, "FLW_TGT_ALT_M") as i64 {
+                2 => AltitudeMode::TrackTarget,
+                _ => AltitudeMode::AboveHome,
+            },
+            max_tangential_m_s: read!(r, "FLW_TGT_MAX_VEL"),
+        },
+    }
+}
+
+/// `NAV_RCL_ACT` (PX4's values): 2 return, 3 land, 5 terminate, 6 disarm; 0 (disabled) and 1
+/// hold (a stick mode cannot fly on without sticks).
+pub(crate) fn manual_loss_action(code: i64) -> ManualLossAction {
+    match code {
+        2 => ManualLossAction::ReturnToLaunch,
+        3 => ManualLossAction::Land,
+        5 => ManualLossAction::Terminate,
+        6 => ManualLossAction::Disarm,
+        _ => ManualLossAction::Hold,
     }
 }
 

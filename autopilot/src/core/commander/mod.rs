@@ -5,6 +5,8 @@
 //! including the refused ones.
 
 pub mod checks;
+#[cfg(test)]
+mod modes_table;
 
 pub use checks::PreArm;
 
@@ -29,6 +31,14 @@ pub enum State {
     Landed,
     /// Following an external setpoint stream (PX4 OFFBOARD).
     Offboard,
+    /// Sticks command velocities, centred sticks hold position (PX4 POSCTL).
+    Posctl,
+    /// Sticks command climb rate and tilt, centred throttle holds altitude (PX4 ALTCTL).
+    Altctl,
+    /// Circling a centre (PX4 ORBIT, DO_ORBIT).
+    Orbit,
+    /// Following a FOLLOW_TARGET stream (PX4 AUTO_FOLLOW_TARGET).
+    FollowTarget,
 }
 
 /// The PX4 flight modes we report and accept (main mode 4 = AUTO).
@@ -46,12 +56,25 @@ pub enum NavMode {
     Takeoff,
     /// OFFBOARD (main mode 6).
     Offboard,
+    /// POSCTL (main mode 3).
+    Posctl,
+    /// ALTCTL (main mode 2).
+    Altctl,
+    /// POSCTL sub mode ORBIT (3, 1): how PX4 reports its orbit nav state.
+    Orbit,
+    /// AUTO_FOLLOW_TARGET (4, 8).
+    FollowTarget,
 }
 
 impl NavMode {
-    /// PX4 (main mode, sub mode): AUTO (4) with its sub modes, or OFFBOARD (6, 0).
+    /// PX4 (main mode, sub mode), as px4_custom_mode.h numbers them: AUTO (4) with its sub
+    /// modes, OFFBOARD (6, 0), POSCTL (3, 0) with ORBIT (3, 1), ALTCTL (2, 0).
     pub fn px4_mode(self) -> (u8, u8) {
         match self {
+            NavMode::Posctl => (3, 0),
+            NavMode::Orbit => (3, 1),
+            NavMode::Altctl => (2, 0),
+            NavMode::FollowTarget => (4, 8),
             NavMode::Takeoff => (4, 2),
             NavMode::Hold => (4, 3),
             NavMode::Mission => (4, 4),
@@ -71,8 +94,12 @@ impl NavMode {
             (4, 6) => Some(NavMode::Land),
             // PX4 ignores the sub mode of OFFBOARD.
             (6, _) => Some(NavMode::Offboard),
-            // POSCTL / ALTCTL have no stick input here: hold is the closest.
-            (3, 0) | (2, 0) => Some(NavMode::Hold),
+            (4, 8) => Some(NavMode::FollowTarget),
+            // PX4's DO_SET_MODE: POSCTL sub mode ORBIT is the orbit nav state, other sub modes
+            // (SLOW) are flown as POSCTL here; ALTCTL has none.
+            (3, 1) => Some(NavMode::Orbit),
+            (3, _) => Some(NavMode::Posctl),
+            (2, _) => Some(NavMode::Altctl),
             _ => None,
         }
     }
@@ -114,6 +141,23 @@ pub enum Event {
     PlantLost,
     /// The offboard setpoint stream went stale (`COM_OF_LOSS_T`), with `COM_OBL_RC_ACT`.
     OffboardLost(OffboardLossAction),
+    /// The sticks went stale in a stick mode (`COM_RC_LOSS_T`), with `NAV_RCL_ACT`.
+    ManualControlLost(ManualLossAction),
+}
+
+/// What a stick mode does when its sticks are lost (`NAV_RCL_ACT`, PX4's values).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ManualLossAction {
+    /// Hold position (1; 0 "disabled" too: a stick mode cannot fly on without sticks).
+    Hold,
+    /// Return to launch (2, PX4's default).
+    ReturnToLaunch,
+    /// Land in place (3).
+    Land,
+    /// Flight termination: motors off (5).
+    Terminate,
+    /// Disarm (6).
+    Disarm,
 }
 
 /// What to do when the offboard stream is lost (`COM_OBL_RC_ACT`, PX4's values). Without sticks
@@ -168,6 +212,9 @@ pub enum Denied {
     /// OFFBOARD needs a fresh setpoint stream (PX4 answers TEMPORARILY_REJECTED).
     #[error("{0} refused: no offboard setpoint stream (send setpoints first)")]
     NoOffboardSignal(&'static str),
+    /// POSCTL / ALTCTL need fresh sticks (PX4: "manual control lost", TEMPORARILY_REJECTED).
+    #[error("{0} refused: no manual control input (send MANUAL_CONTROL first)")]
+    NoManualControl(&'static str),
 }
 
 /// Everything the transitions look at besides the state.
@@ -179,6 +226,8 @@ pub struct Context {
     pub has_mission: bool,
     /// A valid offboard setpoint arrived within `COM_OF_LOSS_T`.
     pub offboard_signal: bool,
+    /// MANUAL_CONTROL arrived within `COM_RC_LOSS_T` (and `COM_RC_IN_MODE` takes it).
+    pub manual_control: bool,
 }
 
 /// The result of an accepted event.
@@ -206,6 +255,12 @@ pub fn transition(state: State, mode: NavMode, ev: Event, ctx: &Context) -> Resu
                         Err(Denied::NoOffboardSignal("arming in offboard"))
                     }
                     NavMode::Offboard => next(Offboard, NavMode::Offboard),
+                    // PX4: a stick mode needs its sticks to arm; armed, throttle takes off.
+                    NavMode::Posctl | NavMode::Altctl if !ctx.manual_control => {
+                        Err(Denied::NoManualControl("arming in a stick mode"))
+                    }
+                    NavMode::Posctl => next(Posctl, NavMode::Posctl),
+                    NavMode::Altctl => next(Altctl, NavMode::Altctl),
                     _ => next(ArmedOnGround, NavMode::Hold),
                 }
             }
@@ -221,6 +276,7 @@ pub fn transition(state: State, mode: NavMode, ev: Event, ctx: &Context) -> Resu
             Disarmed => Err(Denied::NotArmed("takeoff")),
             ArmedOnGround | Landed | Takeoff | Hold => next(Takeoff, NavMode::Takeoff),
             Mission | Rtl | Land | Offboard => next(Takeoff, NavMode::Takeoff),
+            Posctl | Altctl | Orbit | FollowTarget => next(Takeoff, NavMode::Takeoff),
         },
         Event::SetMode(m) => set_mode(state, m, ctx),
         Event::Reposition => match state {
@@ -237,7 +293,7 @@ pub fn transition(state: State, mode: NavMode, ev: Event, ctx: &Context) -> Resu
             _ => next(state, mode),
         },
         Event::TouchedDown => match state {
-            Land | Rtl | Mission | Offboard => next(Landed, mode),
+            Land | Rtl | Mission | Offboard | Posctl | Altctl => next(Landed, mode),
             _ => next(state, mode),
         },
         Event::DisarmDelayElapsed => match state {
@@ -255,6 +311,15 @@ pub fn transition(state: State, mode: NavMode, ev: Event, ctx: &Context) -> Resu
             (Offboard, OffboardLossAction::Land) => next(Land, NavMode::Land),
             _ => next(state, mode),
         },
+        Event::ManualControlLost(action) => match (state, action) {
+            (Posctl | Altctl, ManualLossAction::Hold) => next(Hold, NavMode::Hold),
+            (Posctl | Altctl, ManualLossAction::ReturnToLaunch) => next(Rtl, NavMode::Rtl),
+            (Posctl | Altctl, ManualLossAction::Land) => next(Land, NavMode::Land),
+            (Posctl | Altctl, ManualLossAction::Terminate | ManualLossAction::Disarm) => {
+                next(Disarmed, NavMode::Hold)
+            }
+            _ => next(state, mode),
+        },
         Event::PlantLost => {
             // Nothing we command reaches the plant: stop commanding (disarm) and report, in
             // the air too (there is nothing else left to do).
@@ -270,10 +335,26 @@ fn set_mode(state: State, m: NavMode, ctx: &Context) -> Result<Next, Denied> {
     match (state, m) {
         (_, NavMode::Mission) if !ctx.has_mission => Err(Denied::NoMission),
         (Disarmed, NavMode::Rtl | NavMode::Land) => Err(Denied::NotArmed("mode change")),
+        // Orbit and follow-me fly from the air only.
+        (Disarmed, NavMode::Orbit) => Err(Denied::NotArmed("orbit")),
+        (Disarmed, NavMode::FollowTarget) => Err(Denied::NotArmed("follow target")),
+        (ArmedOnGround | Landed, NavMode::Orbit) => Err(Denied::OnGround("orbit")),
+        (ArmedOnGround | Landed, NavMode::FollowTarget) => Err(Denied::OnGround("follow target")),
         // PX4 always allows a mode change while disarmed (arming checks the stream).
         (Disarmed, m) => next(Disarmed, m),
         (_, NavMode::Offboard) if !ctx.offboard_signal => Err(Denied::NoOffboardSignal("offboard")),
         (_, NavMode::Offboard) => next(Offboard, NavMode::Offboard),
+        (_, NavMode::Posctl | NavMode::Altctl) if !ctx.manual_control => {
+            Err(Denied::NoManualControl(if m == NavMode::Posctl {
+                "position mode"
+            } else {
+                "altitude mode"
+            }))
+        }
+        (_, NavMode::Posctl) => next(Posctl, NavMode::Posctl),
+        (_, NavMode::Altctl) => next(Altctl, NavMode::Altctl),
+        (_, NavMode::Orbit) => next(Orbit, NavMode::Orbit),
+        (_, NavMode::FollowTarget) => next(FollowTarget, NavMode::FollowTarget),
         (_, NavMode::Takeoff) => next(Takeoff, NavMode::Takeoff),
         (_, NavMode::Mission) => next(Mission, NavMode::Mission),
         (ArmedOnGround | Landed, NavMode::Hold) => next(state, NavMode::Hold),
@@ -331,6 +412,7 @@ mod tests {
             prearm,
             has_mission,
             offboard_signal: false,
+            manual_control: false,
         }
     }
 

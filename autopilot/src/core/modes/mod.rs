@@ -5,10 +5,14 @@
 //!   planner, events for the commander and notes for the ground stations. A mode changes only
 //!   its own state; [`crate::core::vehicle::Vehicle`] applies the output.
 
+pub mod altctl;
+pub mod follow_target;
 pub mod hold;
 pub mod land;
 pub mod mission;
 pub mod offboard;
+pub mod orbit;
+pub mod posctl;
 pub mod rtl;
 pub mod takeoff;
 
@@ -17,7 +21,8 @@ use crate::core::mission::exec::Frame;
 use crate::core::mission::MissionItem;
 use crate::core::nav::NavInput;
 use crate::core::offboard::Setpoint;
-use crate::core::planner::{Planner, Target};
+use crate::core::planner::{Limits, Planner, Target};
+use crate::core::sticks::Sticks;
 use crate::core::vehicle::config::VehicleConfig;
 use crate::core::vehicle::Note;
 
@@ -38,6 +43,12 @@ pub struct Ctx<'a> {
     pub mission: &'a [MissionItem],
     /// The newest offboard setpoint if it is fresh (`COM_OF_LOSS_T`), else None.
     pub offboard: Option<Setpoint>,
+    /// The sticks if fresh (`COM_RC_LOSS_T`) and taken (`COM_RC_IN_MODE`), else None.
+    pub sticks: Option<Sticks>,
+    /// The newest FOLLOW_TARGET fix, if any (the mode judges its age).
+    pub follow_target: Option<follow_target::TargetFix>,
+    /// The control period, s.
+    pub ts_s: f64,
 }
 
 /// How the reference moves this step.
@@ -50,6 +61,10 @@ pub enum Steer {
     TargetsYawRate(Setpoint),
     /// By an offboard setpoint the targets cannot express (velocities, partial axes).
     Offboard(Setpoint),
+    /// By the sticks' velocity setpoint, within the stick mode's own limits.
+    Sticks(Setpoint, Limits),
+    /// Along an orbit's circle ([`orbit::step_circle`]).
+    Circle(orbit::Circle),
 }
 
 /// What a mode gives back for one step.
@@ -100,6 +115,14 @@ pub enum Activity {
     Land(land::Land),
     /// Following the offboard stream.
     Offboard(offboard::Offboard),
+    /// Position mode on the sticks.
+    Posctl(posctl::Posctl),
+    /// Altitude mode on the sticks.
+    Altctl(altctl::Altctl),
+    /// Orbiting.
+    Orbit(orbit::Orbit),
+    /// Following a target.
+    FollowTarget(follow_target::FollowTarget),
 }
 
 impl Activity {
@@ -113,6 +136,10 @@ impl Activity {
             Activity::Rtl(m) => m.step(ctx),
             Activity::Land(m) => m.step(ctx),
             Activity::Offboard(m) => m.step(ctx),
+            Activity::Posctl(m) => m.step(ctx),
+            Activity::Altctl(m) => m.step(ctx),
+            Activity::Orbit(m) => m.step(ctx),
+            Activity::FollowTarget(m) => m.step(ctx),
         }
     }
 
@@ -128,7 +155,12 @@ impl Activity {
 
     /// Known to be on the ground whatever the commander's state (offboard before lift-off).
     pub fn on_ground(&self) -> bool {
-        matches!(self, Activity::Offboard(o) if !o.airborne())
+        match self {
+            Activity::Offboard(o) => !o.airborne(),
+            Activity::Posctl(m) => !m.airborne(),
+            Activity::Altctl(m) => !m.airborne(),
+            _ => false,
+        }
     }
 }
 
@@ -181,6 +213,9 @@ pub(crate) mod test_ctx {
             },
             mission,
             offboard: None,
+            sticks: None,
+            follow_target: None,
+            ts_s: 0.1,
         }
     }
 }

@@ -5,10 +5,12 @@
 //! in their context. No parameter is named here.
 
 use crate::control::nmpc::ControllerKind;
-use crate::core::commander::{GcsLossAction, OffboardLossAction};
+use crate::core::commander::{GcsLossAction, ManualLossAction, OffboardLossAction};
 use crate::core::geofence;
 use crate::core::mission::ValidationLimits;
+use crate::core::modes::follow_target::FollowConfig;
 use crate::core::nav::NavConfig;
+use crate::core::sticks::StickConfig;
 use crate::params::ParamTable;
 
 /// The vehicle's settings, from parameters.
@@ -32,6 +34,14 @@ pub struct VehicleConfig {
     pub geofence_action: geofence::Action,
     /// `MPC_CONTROLLER` 1: the nonlinear MPC flies (else the linear one).
     pub nonlinear: bool,
+    /// Stick shaping and loss (`MAN_DEADZONE`, expos, `MPC_VEL_MANUAL`, `COM_RC_LOSS_T`...).
+    pub sticks: StickConfig,
+    /// `NAV_RCL_ACT`.
+    pub manual_loss_action: ManualLossAction,
+    /// `MC_ORBIT_RAD_MAX`, m.
+    pub orbit_radius_max_m: f64,
+    /// `FLW_TGT_*`.
+    pub follow: FollowConfig,
 }
 
 impl VehicleConfig {
@@ -53,6 +63,10 @@ impl VehicleConfig {
             geofence_limits: c.geofence.limits,
             geofence_action: c.geofence.action,
             nonlinear: c.controller.kind == ControllerKind::Nonlinear,
+            sticks: c.modes.sticks,
+            manual_loss_action: c.modes.manual_loss_action,
+            orbit_radius_max_m: c.modes.orbit_radius_max_m,
+            follow: c.modes.follow,
         }
     }
 }

@@ -72,6 +72,19 @@ impl Vehicle {
             State::Rtl => Activity::Rtl(self.enter_return(&cfg.nav, inp)),
             State::Land => Activity::Land(modes::land::Land::enter(inp.pos_enu_m)),
             State::Offboard => Activity::Offboard(modes::offboard::Offboard::enter(inp, home.z)),
+            State::Posctl => Activity::Posctl(modes::posctl::Posctl::enter(inp, home.z)),
+            State::Altctl => Activity::Altctl(modes::altctl::Altctl::enter(inp, home.z)),
+            State::Orbit => {
+                let req = self.pending_orbit.take().unwrap_or_default();
+                let (here, yaw) = match self.planner {
+                    Some(p) => (p.pos_enu_m, p.yaw_rad),
+                    None => (inp.pos_enu_m, self.x.map(|x| x[ix::YAW]).unwrap_or(0.0)),
+                };
+                Activity::Orbit(modes::orbit::Orbit::enter(&req, here, yaw, cfg))
+            }
+            State::FollowTarget => {
+                Activity::FollowTarget(modes::follow_target::FollowTarget::enter())
+            }
         }
     }
 

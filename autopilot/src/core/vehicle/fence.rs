@@ -81,6 +81,10 @@ impl Vehicle {
                 | State::Rtl
                 | State::Land
                 | State::Offboard
+                | State::Posctl
+                | State::Altctl
+                | State::Orbit
+                | State::FollowTarget
         );
         let cfg = self.cfg();
         let breach = if in_air {

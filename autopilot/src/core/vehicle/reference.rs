@@ -3,7 +3,7 @@
 
 use super::config::VehicleConfig;
 use super::Vehicle;
-use crate::core::modes::{Activity, Steer};
+use crate::core::modes::{orbit, Activity, Steer};
 use crate::core::nav::stop_at;
 use crate::core::offboard;
 
@@ -28,11 +28,25 @@ impl Vehicle {
             return;
         };
         let started = self.last_control_s.is_some();
-        if let Steer::Offboard(sp) = steer {
+        // A velocity setpoint (offboard, or the sticks within their own limits).
+        let by_setpoint = match steer {
+            Steer::Offboard(sp) => Some((sp, *lim)),
+            Steer::Sticks(sp, l) => Some((sp, l)),
+            _ => None,
+        };
+        if let Some((sp, lim)) = by_setpoint {
             if started {
-                offboard::step_reference(p, &sp, lim, ground_z, ts);
+                offboard::step_reference(p, &sp, &lim, ground_z, ts);
             }
-            offboard::preview_reference(p, &sp, lim, ground_z, ts, n, &mut self.refs);
+            offboard::preview_reference(p, &sp, &lim, ground_z, ts, n, &mut self.refs);
+            return;
+        }
+        // Along an orbit's circle: the preview is the same step run ahead.
+        if let Steer::Circle(c) = steer {
+            if started {
+                orbit::step_circle(p, &c, lim, ts);
+            }
+            p.preview_by(n, &mut self.refs, |q| orbit::step_circle(q, &c, lim, ts));
             return;
         }
         let yaw_rate = match steer {

@@ -44,6 +44,8 @@ pub enum Request {
         /// m/s.
         speed_m_s: Option<f64>,
     },
+    /// DO_ORBIT (None fields: unchanged, or PX4's defaults when not orbiting yet).
+    Orbit(crate::core::modes::orbit::OrbitRequest),
 }
 
 impl Vehicle {
@@ -100,6 +102,7 @@ impl Vehicle {
                 self.speed_override = speed_m_s;
                 Ok(())
             }
+            Request::Orbit(req) => self.orbit(req),
         }
     }
 

@@ -16,6 +16,7 @@ pub mod heartbeat;
 pub mod home_position;
 pub mod local_position_ned;
 pub mod mission_current;
+pub mod orbit_execution_status;
 pub mod position_target_local_ned;
 pub mod sys_status;
 pub mod system_time;
@@ -73,6 +74,8 @@ pub struct Snapshot {
     pub unix_time_usec: Option<u64>,
     /// The plant's last HIL_STATE_QUATERNION (ground truth), if any.
     pub ground_truth: Option<HIL_STATE_QUATERNION_DATA>,
+    /// The orbit while orbiting.
+    pub orbit: Option<crate::core::vehicle::OrbitStatus>,
 }
 
 impl Snapshot {
@@ -107,6 +110,7 @@ impl Snapshot {
             rotors: v.actuators().into(),
             unix_time_usec,
             ground_truth,
+            orbit: v.orbit_status(),
         }
     }
 
@@ -139,6 +143,7 @@ impl Snapshot {
             rotors: [0.0; 4],
             unix_time_usec: None,
             ground_truth: None,
+            orbit: None,
         }
     }
 
@@ -304,6 +309,13 @@ pub const STREAMS: &[Stream] = &[
         encode: Encode::One(actuator_output_status::encode),
         default_hz: 4.0,
         group: 3,
+    },
+    Stream {
+        id: id_of::<ORBIT_EXECUTION_STATUS_DATA>(),
+        name: orbit_execution_status::NAME,
+        encode: Encode::One(orbit_execution_status::encode),
+        default_hz: 2.0,
+        group: 12,
     },
     Stream {
         id: id_of::<HIL_STATE_QUATERNION_DATA>(),

@@ -53,6 +53,30 @@ fn the_default_table_is_what_the_code_used_before() {
         battery: BatteryConfig {
             capacity_mah: 10000.0,
         },
+        // PX4's defaults (commander, Sticks, FlightTaskOrbit, FlightTaskAutoFollowTarget).
+        modes: ModesConfig {
+            sticks: StickConfig {
+                deadzone: 0.1,
+                expo_xy: 0.6,
+                expo_z: 0.6,
+                expo_yaw: 0.6,
+                vel_manual_m_s: 10.0,
+                yaw_rate_max_rad_s: 150f64.to_radians(),
+                tilt_max_rad: 35f64.to_radians(),
+                loss_t_s: 0.5,
+                accept_mavlink: true,
+            },
+            manual_loss_action: ManualLossAction::ReturnToLaunch,
+            orbit_radius_max_m: 1000.0,
+            follow: FollowConfig {
+                height_m: 8.0,
+                distance_m: 8.0,
+                angle_rad: std::f64::consts::PI,
+                responsiveness: 0.1,
+                altitude_mode: AltitudeMode::AboveHome,
+                max_tangential_m_s: 5.0,
+            },
+        },
     };
     assert_eq!(c, want);
     assert_eq!(c.controller.switcher.cascade, CascadeConfig::offline());
