@@ -61,6 +61,8 @@ async def fly(drone):
     for _ in range(50):
         await drone.manual_control.set_manual_control_input(0.0, 0.0, 0.5, 0.0)
         await asyncio.sleep(0.02)
+    # Leave position control before the sticks stop (else the stick-loss failsafe, NAV_RCL_ACT).
+    await drone.action.hold()
 
     await drone.follow_me.set_config(Config(8.0, 5.0, 0.1, Config.FollowAltitudeMode.CONSTANT, 2.0, 180.0))
     await drone.follow_me.start()

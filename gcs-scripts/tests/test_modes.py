@@ -107,6 +107,7 @@ def test_do_orbit_circles_the_centre_at_its_radius(paced_sim):
     # Clockwise seen from above is negative in ENU; 55 s at 1 m/s on a 31.4 m circle.
     assert swept < -1.5 * math.pi, f"swept {math.degrees(swept):.0f} deg"
     speed = abs(swept) * radius / (truth["t_s"][rows[-1]] - truth["t_s"][rows[0]])
+    print(f"orbit: radius error max {max(errs):.3f} m, altitude {alt_err:.3f} m, {speed:.3f} m/s, swept {math.degrees(swept):.0f} deg")
     assert speed == pytest.approx(1.0, rel=0.05), f"{speed:.3f} m/s around the circle"
 
 
@@ -121,10 +122,6 @@ def test_position_control_holds_moves_and_fails_safe(make_sim):
     sticks = [0.0, 0.0, 0.5, 0.0]  # x pitch, y roll, z throttle (0.5 centred), r yaw
     marks: dict[str, float] = {}
 
-    with Link(sim.gcs_url) as gcs:
-        gcs.wait_heartbeat(30.0)
-        marks["refused"] = gcs.set_mode_px4(3, 0)
-
     async def flight():
         async with Tester(sim.mavsdk_url) as t:
             mc = ManualControlAsync(t.system)
@@ -133,6 +130,10 @@ def test_position_control_holds_moves_and_fails_safe(make_sim):
             await t.arm()
             await t.takeoff()
             await t.wait_until_altitude(2.5, 0.2, 60.0)
+            # In the air without sticks (PX4 allows any selection while disarmed).
+            with Link(sim.gcs_url) as gcs:
+                gcs.wait_heartbeat(30.0)
+                marks["refused"] = gcs.set_mode_px4(3, 0)
             streaming = [True]
 
             async def stream():
@@ -175,12 +176,14 @@ def test_position_control_holds_moves_and_fails_safe(make_sim):
     want = px4_expo_deadzone(0.5) * 10.0  # MPC_VEL_MANUAL
     assert math.hypot(ve, vn) == pytest.approx(want, rel=0.1), f"{math.hypot(ve, vn):.2f} m/s, PX4 gives {want:.2f}"
     heading_err = math.remainder(math.atan2(vn, ve) - truth["yaw"][i1], math.tau)
+    print(f"sticks: hold drift {drift:.3f} m, {math.hypot(ve, vn):.3f} m/s (PX4 {want:.3f}), heading error {math.degrees(heading_err):.2f} deg")
     assert abs(heading_err) < math.radians(5), f"{math.degrees(heading_err):.1f} deg off the heading"
 
     # Stick loss: landed where the sticks were lost (NAV_RCL_ACT 3), within a metre.
     at_loss = truth.rows_between(marks["lost"], marks["lost"] + 0.1)[0]
     assert truth["landed"][-1] == 1.0
     off = math.dist(truth.xy()[-1], truth.xy()[at_loss])
+    print(f"sticks: landed {off:.3f} m from where they were lost")
     assert off < 1.0, f"landed {off:.2f} m from where the sticks were lost"
 
 
@@ -245,17 +248,19 @@ def test_follow_me_tracks_a_walking_target(paced_sim):
     behind = [target_north(truth["t_s"][i]) - truth["y"][i] for i in rows]
     side = [abs(truth["x"][i]) for i in rows]
     alt = [abs(truth["z"][i] - height) for i in rows]
+    print(f"follow: behind {min(behind):.3f}..{max(behind):.3f} m, side {max(side):.3f} m, height error {max(alt):.3f} m")
     assert max(abs(b - dist) for b in behind) < 0.6, f"behind the target by {min(behind):.2f}..{max(behind):.2f} m"
     assert max(side) < 0.3, f"{max(side):.2f} m to the side"
     assert max(alt) < 0.3, f"height off by {max(alt):.2f} m"
 
 
-def test_classic_grpc_orbit_sticks_and_follow_me(sim):
+def test_classic_grpc_orbit_sticks_and_follow_me(paced_sim):
     """The classic API (mavsdk==3.x, .venv-grpc): do_orbit, manual_control and follow_me each
     answer success and the vehicle flies (a smoke test; the flights are judged above)."""
     py = S.grpc_python()
     if py is None:
         pytest.skip("no .venv-grpc (scripts/python-tests.sh creates it)")
+    sim = paced_sim
     r = subprocess.run(
         [py, str(SCRIPTS / "modes_grpc.py"), "--url", sim.mavsdk_url, "--grpc-port", str(S.free_tcp_port())],
         capture_output=True, text=True, timeout=300, cwd=SCRIPTS,
