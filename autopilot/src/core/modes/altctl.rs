@@ -7,10 +7,10 @@
 //! (within its acceleration limit), and a drag with the time constant that makes full stick
 //! level off at `MPC_VEL_MANUAL` slows it; centred sticks coast, slowing on that drag alone.
 
-use super::posctl::{stick_limits, sticks_lost, velocity_setpoint, Airborne};
-use super::{Ctx, ModeOut, Steer};
+use super::posctl::Airborne;
+use super::{Ctx, ModeOut};
 use crate::core::nav::NavInput;
-use crate::core::sticks::{demand, heading_to_enu};
+use crate::core::sticks::heading_to_enu;
 
 /// Gravity, m/s^2 (the tilt -> acceleration of a vehicle holding its altitude).
 const G_M_S2: f64 = 9.81;
@@ -37,31 +37,20 @@ impl Altctl {
     /// One step (of the control period): the sticks as an acceleration with drag horizontally
     /// and a climb rate vertically, or the failsafe.
     pub fn step(&mut self, ctx: &Ctx) -> ModeOut {
-        let ts_s = ctx.ts_s;
-        let touchdown = self.airborne.update(ctx);
-        let Some(s) = ctx.sticks else {
-            return sticks_lost(ctx, self.airborne.get());
-        };
-        let c = &ctx.cfg.sticks;
-        let lim = stick_limits(ctx, c.vel_manual_m_s);
-        let d = demand(&s, c, lim.speed_up_m_s, lim.speed_down_m_s);
+        let c = ctx.cfg.sticks;
         let (yaw, v_now) = ctx
             .planner
             .map(|p| (p.yaw_rad, (p.vel_enu_m_s.x, p.vel_enu_m_s.y)))
             .unwrap_or((0.0, (0.0, 0.0)));
-        let a_full = (G_M_S2 * c.tilt_max_rad.tan()).min(lim.accel_m_s2);
-        let (ae, an) = heading_to_enu(d.forward * a_full, d.right * a_full, yaw);
-        // Drag that levels full stick off at MPC_VEL_MANUAL.
-        let tau_s = c.vel_manual_m_s / a_full.max(1e-6);
-        let next = |v: f64, a: f64| v + (a - v / tau_s) * ts_s;
-        let v_en = (next(v_now.0, ae), next(v_now.1, an));
-        let sp = velocity_setpoint(&d, v_en, self.airborne.get());
-        let mut out = ModeOut {
-            steer: Steer::Sticks(sp, lim),
-            ..ModeOut::default()
-        };
-        out.events.extend(touchdown);
-        out
+        let ts_s = ctx.ts_s;
+        self.airborne.stick_step(ctx, |d, lim| {
+            let a_full = (G_M_S2 * c.tilt_max_rad.tan()).min(lim.accel_m_s2);
+            let (ae, an) = heading_to_enu(d.forward * a_full, d.right * a_full, yaw);
+            // Drag that levels full stick off at MPC_VEL_MANUAL.
+            let tau_s = c.vel_manual_m_s / a_full.max(1e-6);
+            let next = |v: f64, a: f64| v + (a - v / tau_s) * ts_s;
+            (next(v_now.0, ae), next(v_now.1, an))
+        })
     }
 }
 
@@ -70,6 +59,7 @@ mod tests {
     use super::*;
     use crate::core::commander::{Event, State};
     use crate::core::modes::test_ctx::{cfg, ctx, inp};
+    use crate::core::modes::Steer;
     use crate::core::planner::Planner;
     use crate::core::sticks::Sticks;
     use nalgebra::Vector3;

@@ -50,6 +50,30 @@ impl Airborne {
             .is_some_and(|p| p.pos_enu_m.z <= inp.home_enu_m.z + LAND_ALT_M);
         (self.0 && inp.landed && ref_low).then_some(Event::TouchedDown)
     }
+
+    /// One step of a stick mode: the failsafe without sticks, else the sticks' velocity
+    /// setpoint, its horizontal part `(east, north)` from `horizontal` (given the shaped sticks
+    /// and the mode's limits).
+    pub fn stick_step(
+        &mut self,
+        ctx: &Ctx,
+        horizontal: impl FnOnce(&StickDemand, &Limits) -> (f64, f64),
+    ) -> ModeOut {
+        let touchdown = self.update(ctx);
+        let Some(s) = ctx.sticks else {
+            return sticks_lost(ctx, self.get());
+        };
+        let c = &ctx.cfg.sticks;
+        let lim = stick_limits(ctx, c.vel_manual_m_s);
+        let d = demand(&s, c, lim.speed_up_m_s, lim.speed_down_m_s);
+        let sp = velocity_setpoint(&d, horizontal(&d, &lim), self.get());
+        let mut out = ModeOut {
+            steer: Steer::Sticks(sp, lim),
+            ..ModeOut::default()
+        };
+        out.events.extend(touchdown);
+        out
+    }
 }
 
 /// The failsafe when the sticks are stale: `NAV_RCL_ACT` in the air, a landing (then the
@@ -111,23 +135,10 @@ impl Posctl {
 
     /// One step: the sticks as a velocity setpoint, or the failsafe.
     pub fn step(&mut self, ctx: &Ctx) -> ModeOut {
-        let touchdown = self.airborne.update(ctx);
-        let Some(s) = ctx.sticks else {
-            return sticks_lost(ctx, self.airborne.get());
-        };
-        let c = &ctx.cfg.sticks;
-        let lim = stick_limits(ctx, c.vel_manual_m_s);
-        let d = demand(&s, c, lim.speed_up_m_s, lim.speed_down_m_s);
         let yaw = ctx.planner.map(|p| p.yaw_rad).unwrap_or(0.0);
-        let v = c.vel_manual_m_s;
-        let v_en = heading_to_enu(d.forward * v, d.right * v, yaw);
-        let sp = velocity_setpoint(&d, v_en, self.airborne.get());
-        let mut out = ModeOut {
-            steer: Steer::Sticks(sp, lim),
-            ..ModeOut::default()
-        };
-        out.events.extend(touchdown);
-        out
+        let v = ctx.cfg.sticks.vel_manual_m_s;
+        self.airborne
+            .stick_step(ctx, |d, _| heading_to_enu(d.forward * v, d.right * v, yaw))
     }
 }
 
