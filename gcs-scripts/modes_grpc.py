@@ -17,6 +17,7 @@ import sys
 from mavsdk import System
 from mavsdk.action import OrbitYawBehavior
 from mavsdk.follow_me import Config, TargetLocation
+from mavsdk.telemetry import FlightMode
 
 R_EARTH_M = 6378137.0
 
@@ -66,6 +67,10 @@ async def fly(drone):
 
     await drone.follow_me.set_config(Config(8.0, 5.0, 0.1, Config.FollowAltitudeMode.CONSTANT, 2.0, 180.0))
     await drone.follow_me.start()
+    # The plugin takes targets once it has seen the mode in a HEARTBEAT (NOT_ACTIVE before).
+    async for mode in drone.telemetry.flight_mode():
+        if mode == FlightMode.FOLLOW_ME:
+            break
     print("-- follow me started", flush=True)
     for k in range(40):
         lat, lon = north_of(home.latitude_deg, home.longitude_deg, 0.05 * k)

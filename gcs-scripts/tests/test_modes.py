@@ -217,6 +217,12 @@ def test_follow_me_tracks_a_walking_target(paced_sim):
             await t.wait_until_altitude(2.5, 0.2, 60.0)
             home = await t.telemetry.home()
             await fm.start()
+
+            async def following() -> bool:
+                # The plugin takes targets once it has seen the mode in a HEARTBEAT.
+                return (await t.telemetry.flight_mode()).name == "FOLLOW_ME"
+
+            await t.wait_for("FOLLOW_ME reported", following, 10.0)
             seen["mode"] = (await t.telemetry.flight_mode()).name
             t0 = await t.vehicle_time_s()
             while True:
