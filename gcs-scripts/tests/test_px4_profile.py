@@ -19,12 +19,15 @@ from mpc_gcs.geo import PX4_HOME, GeoPoint
 from mpc_gcs.link import Link, mav
 from mpc_gcs.tester import Tester
 
-#: Thresholds of PX4's envelope that today's controllers do not meet yet (measured: goto peaks
-#: at 6.4-6.7 m/s for 5, offboard 2 and 5 m/s overshoot to 2.9-3.2 and 6.6-7.5 m/s, with both
-#: the cascade and the NMPC + MPC_TILTMAX_AIR): the envelope controllers of issue 12 point 3
-#: are to meet them; remove this mark when they do. The thresholds stay PX4's.
+#: PX4's thresholds that the merged envelope controllers do not meet yet through the real
+#: planner (issue 12 stays open for them). Measured 2026-12-17 on the truth log, cascade / NMPC:
+#: goto peaks at 7.30 / 7.52 m/s for MPC_XY_CRUISE 5; offboard velocity 2 m/s peaks at
+#: 3.52 / 3.51, 5 m/s at 8.36 / 8.65 (all reach > 95 %). The same with either controller points
+#: at the reference: the planner's acceleration steps (no MPC_JERK_AUTO) are faster than this
+#: airframe's roll authority lets the vehicle follow, the position lag builds and is then made up.
+#: strict: a test that starts passing fails here until the mark is removed.
 needs_envelope = pytest.mark.xfail(
-    reason="needs the controllers that fly PX4's envelope (issue 12 point 3)", strict=False
+    reason="the reference is not jerk-limited: speed overshoot (issue 12, open)", strict=True
 )
 
 #: Not PX4's and not the course's: Sao Carlos (one of the examples users export as PX4_HOME_*).

@@ -13,8 +13,9 @@
 //!   [`offboard_parse`]): the microservices (pure).
 //! - [`log_protocol`] (LOG_*), [`ftp`] (MAVLink FTP, read-only): the flight logs served;
 //!   [`flight_log`]: the logger (ULog per flight, written off the control path).
-//! - [`set_mode`], [`ping`], [`autopilot_version`], [`setup_signing`]: the
-//!   single-message handlers (pure: message in, reply out).
+//! - [`set_mode`], [`ping`], [`autopilot_version`], [`setup_signing`],
+//!   [`manual_control`] (sticks), [`follow_target`] (follow-me): the single-message handlers
+//!   (pure: message in, reply out).
 //! - [`inject_failure`], [`calibration`]: the INJECT_FAILURE and PREFLIGHT_CALIBRATION commands
 //!   (arms of [`command`]).
 //! - [`telemetry`]: one file per stream, the per-link rate table and the telemetry clock.
@@ -27,10 +28,12 @@ pub mod autopilot_version;
 pub mod calibration;
 pub mod command;
 pub mod flight_log;
+pub mod follow_target;
 pub mod ftp;
 pub mod gcs_link;
-pub mod log_protocol;
 pub mod inject_failure;
+pub mod log_protocol;
+pub mod manual_control;
 pub mod mission_protocol;
 pub mod offboard;
 pub mod offboard_parse;

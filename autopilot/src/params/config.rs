@@ -9,13 +9,15 @@
 use super::defs::DEFS;
 use super::{ParamTable, Profile};
 use crate::control::nmpc::{ControllerKind, NmpcConfig, SwitcherConfig};
-use crate::control::CascadeConfig;
+use crate::control::{CascadeConfig, Envelope, EnvelopeConfig};
 use crate::core::battery_warning::{BatteryFailsafeConfig, LowBatteryAction};
-use crate::core::commander::{GcsLossAction, OffboardLossAction};
+use crate::core::commander::{GcsLossAction, ManualLossAction, OffboardLossAction};
 use crate::core::geofence::{Action as FenceAction, SimpleLimits};
 use crate::core::mission::ValidationLimits;
+use crate::core::modes::follow_target::{AltitudeMode, FollowConfig};
 use crate::core::nav::NavConfig;
 use crate::core::planner::Limits;
+use crate::core::sticks::StickConfig;
 
 /// Everything the vehicle and the shell read from the parameters.
 #[derive(Clone, Debug, PartialEq)]
@@ -40,6 +42,22 @@ pub struct Config {
     pub logger: LoggerConfig,
     /// Failure injection and the low-battery failsafe.
     pub failures: FailureConfig,
+    /// Sticks, their loss, orbit and follow-me.
+    pub modes: ModesConfig,
+}
+
+/// Manual control, orbit and follow-me (PX4's parameters for them).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ModesConfig {
+    /// `MAN_DEADZONE`, the expos, `MPC_VEL_MANUAL`, `MPC_MAN_Y_MAX`, `MPC_MAN_TILT_MAX`,
+    /// `COM_RC_LOSS_T`, `COM_RC_IN_MODE`.
+    pub sticks: StickConfig,
+    /// `NAV_RCL_ACT`: what POSCTL / ALTCTL do when the sticks are lost.
+    pub manual_loss_action: ManualLossAction,
+    /// `MC_ORBIT_RAD_MAX`, m.
+    pub orbit_radius_max_m: f64,
+    /// `FLW_TGT_*`.
+    pub follow: FollowConfig,
 }
 
 /// The position controller.
@@ -213,10 +231,12 @@ fn positive(v: f64) -> Option<f64> {
 }
 
 fn build(r: &mut Reader) -> Config {
+    let profile = Profile::from_code(read!(r, "SYS_PROFILE"));
+    let nav = nav(r);
     Config {
-        profile: Profile::from_code(read!(r, "SYS_PROFILE")),
-        controller: controller(r),
-        nav: nav(r),
+        profile,
+        controller: controller(r, &nav.offboard_limits),
+        nav,
         mission: ValidationLimits {
             max_dist_m: read!(r, "MIS_DIST_MAX"),
             max_alt_m: read!(r, "MIS_ALT_MAX"),
@@ -250,6 +270,37 @@ fn build(r: &mut Reader) -> Config {
                 action: low_battery_action(read!(r, "COM_LOW_BAT_ACT") as i64),
             },
         },
+        modes: modes(r),
+    }
+}
+
+fn modes(r: &mut Reader) -> ModesConfig {
+    let rc_in_mode = read!(r, "COM_RC_IN_MODE") as i64;
+    ModesConfig {
+        sticks: StickConfig {
+            deadzone: read!(r, "MAN_DEADZONE"),
+            expo_xy: read!(r, "MPC_XY_MAN_EXPO"),
+            expo_z: read!(r, "MPC_Z_MAN_EXPO"),
+            expo_yaw: read!(r, "MPC_YAW_EXPO"),
+            vel_manual_m_s: read!(r, "MPC_VEL_MANUAL"),
+            yaw_rate_max_rad_s: read!(r, "MPC_MAN_Y_MAX").to_radians(),
+            tilt_max_rad: read!(r, "MPC_MAN_TILT_MAX").to_radians(),
+            loss_t_s: read!(r, "COM_RC_LOSS_T"),
+            accept_mavlink: matches!(rc_in_mode, 1..=3),
+        },
+        manual_loss_action: manual_loss_action(read!(r, "NAV_RCL_ACT") as i64),
+        orbit_radius_max_m: read!(r, "MC_ORBIT_RAD_MAX"),
+        follow: FollowConfig {
+            height_m: read!(r, "FLW_TGT_HT"),
+            distance_m: read!(r, "FLW_TGT_DST"),
+            angle_rad: read!(r, "FLW_TGT_FA").to_radians(),
+            responsiveness: read!(r, "FLW_TGT_RS"),
+            altitude_mode: match read!(r, "FLW_TGT_ALT_M") as i64 {
+                2 => AltitudeMode::TrackTarget,
+                _ => AltitudeMode::AboveHome,
+            },
+            max_tangential_m_s: read!(r, "FLW_TGT_MAX_VEL"),
+        },
     }
 }
 
@@ -263,7 +314,24 @@ pub(crate) fn low_battery_action(code: i64) -> LowBatteryAction {
     }
 }
 
-fn controller(r: &mut Reader) -> ControllerConfig {
+/// `NAV_RCL_ACT` (PX4's values): 2 return, 3 land, 5 terminate, 6 disarm; 0 (disabled) and 1
+/// hold (a stick mode cannot fly on without sticks).
+pub(crate) fn manual_loss_action(code: i64) -> ManualLossAction {
+    match code {
+        2 => ManualLossAction::ReturnToLaunch,
+        3 => ManualLossAction::Land,
+        5 => ManualLossAction::Terminate,
+        6 => ManualLossAction::Disarm,
+        _ => ManualLossAction::Hold,
+    }
+}
+
+/// The controllers, in the envelope `MPC_TILTMAX_AIR` chooses: 0 the seed's small-angle
+/// subsystems (course), else the px4 envelope with PX4's maxima (`limits`: MPC_XY_VEL_MAX,
+/// MPC_Z_VEL_MAX_UP / DN, MPC_ACC_UP_MAX / DOWN_MAX). In the px4 envelope the cascade's
+/// translational MPCs keep their own tuning (`EnvelopeConfig`; the MPC_Q* / MPC_R* weights are
+/// the seed subsystems' and apply to the course envelope and to yaw).
+fn controller(r: &mut Reader, limits: &Limits) -> ControllerConfig {
     let kind = match read!(r, "MPC_CONTROLLER") as i64 {
         1 => ControllerKind::Nonlinear,
         _ => ControllerKind::Linear,
@@ -303,15 +371,33 @@ fn controller(r: &mut Reader) -> ControllerConfig {
             read!(r, "MPC_OBS_P3"),
         ],
         solver_time_fraction: solve_frac.unwrap_or(CascadeConfig::NO_TIME_LIMIT),
+        envelope: match tilt_max_rad {
+            None => Envelope::Seed,
+            Some(tilt_max_rad) => Envelope::Px4(EnvelopeConfig {
+                tilt_max_rad,
+                vel_xy_max_m_s: limits.speed_xy_m_s,
+                vel_up_max_m_s: limits.speed_up_m_s,
+                vel_down_max_m_s: limits.speed_down_m_s,
+                accel_up_max_m_s2: limits.accel_up_m_s2,
+                accel_down_max_m_s2: limits.accel_down_m_s2,
+                ..EnvelopeConfig::default()
+            }),
+        },
         ..CascadeConfig::default()
     };
+    let nmpc_px4 = tilt_max_rad.map(|t| NmpcConfig::px4(t, limits.speed_xy_m_s));
     ControllerConfig {
         kind,
         switcher: SwitcherConfig {
             nmpc: NmpcConfig {
                 ts_s,
                 time_limit_s: solve_frac.map(|f| (f * ts_s).min(0.99 * ts_s)),
-                tilt_limit_rad: tilt_max_rad,
+                tilt_limit_rad: nmpc_px4.as_ref().and_then(|c| c.tilt_limit_rad),
+                velocity_feedforward_max_m_s: nmpc_px4
+                    .as_ref()
+                    .map_or(NmpcConfig::default().velocity_feedforward_max_m_s, |c| {
+                        c.velocity_feedforward_max_m_s
+                    }),
                 ..NmpcConfig::default()
             },
             cascade,

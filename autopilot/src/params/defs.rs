@@ -100,6 +100,37 @@ pub const DEFS: &[ParamDef] = &[
         doc: "Critical battery level (remaining fraction): COM_LOW_BAT_ACT" },
     ParamDef { name: "BAT_EMERGEN_THR", kind: Real, default: 0.05, min: 0.03, max: 0.1, unit: "", mutability: Runtime,
         doc: "Emergency battery level (remaining fraction): land unless COM_LOW_BAT_ACT is 0" },
+    // Manual control, orbit and follow-me (helper `modes`, issue 13): PX4's names, defaults and
+    // meanings (read in PX4's commander, flight_mode_manager Sticks / FlightTaskOrbit /
+    // FlightTaskAutoFollowTarget parameter files).
+    ParamDef { name: "COM_RC_IN_MODE", kind: Int, default: 3.0, min: 0.0, max: 4.0, unit: "", mutability: Runtime,
+        doc: "Manual control source (PX4 values): 0 RC only, 1 joystick (MAVLink MANUAL_CONTROL) only, 2 either with fallback, 3 either, first kept, 4 stick input disabled; there is no RC receiver here, so 0 and 4 ignore MANUAL_CONTROL" },
+    ParamDef { name: "COM_RC_LOSS_T", kind: Real, default: 0.5, min: 0.0, max: 35.0, unit: "s", mutability: Runtime,
+        doc: "Manual control loss timeout: MANUAL_CONTROL older than this (vehicle time) is lost; POSCTL / ALTCTL then take NAV_RCL_ACT" },
+    ParamDef { name: "NAV_RCL_ACT", kind: Int, default: 2.0, min: 0.0, max: 6.0, unit: "", mutability: Runtime,
+        doc: "Manual control loss action in POSCTL / ALTCTL (PX4 values): 0 disabled (hold), 1 hold, 2 return, 3 land, 5 terminate (motors off), 6 disarm" },
+    ParamDef { name: "MAN_DEADZONE", kind: Real, default: 0.1, min: 0.0, max: 1.0, unit: "", mutability: Runtime, doc: "Stick deadzone around the centre (all four sticks)" },
+    ParamDef { name: "MPC_XY_MAN_EXPO", kind: Real, default: 0.6, min: 0.0, max: 1.0, unit: "", mutability: Runtime, doc: "Horizontal stick expo: 0 linear, 1 cubic" },
+    ParamDef { name: "MPC_Z_MAN_EXPO", kind: Real, default: 0.6, min: 0.0, max: 1.0, unit: "", mutability: Runtime, doc: "Throttle stick expo: 0 linear, 1 cubic" },
+    ParamDef { name: "MPC_YAW_EXPO", kind: Real, default: 0.6, min: 0.0, max: 1.0, unit: "", mutability: Runtime, doc: "Yaw stick expo: 0 linear, 1 cubic" },
+    ParamDef { name: "MPC_VEL_MANUAL", kind: Real, default: 10.0, min: 0.5, max: 20.0, unit: "m/s", mutability: Runtime,
+        doc: "Horizontal speed at full stick in POSCTL (reached within the reference's acceleration limit)" },
+    ParamDef { name: "MPC_MAN_Y_MAX", kind: Real, default: 150.0, min: 0.0, max: 400.0, unit: "deg/s", mutability: Runtime,
+        doc: "Yaw rate at full yaw stick (the reference's yaw rate limit MPC_YAW_RATE caps it)" },
+    ParamDef { name: "MPC_MAN_TILT_MAX", kind: Real, default: 35.0, min: 0.0, max: 90.0, unit: "deg", mutability: Runtime,
+        doc: "Tilt at full stick in ALTCTL, flown as the acceleration g tan(tilt) within the reference's acceleration limit" },
+    ParamDef { name: "MC_ORBIT_RAD_MAX", kind: Real, default: 1000.0, min: 1.0, max: 10000.0, unit: "m", mutability: Runtime,
+        doc: "Largest orbit radius (DO_ORBIT radii are clipped to [1, MC_ORBIT_RAD_MAX])" },
+    ParamDef { name: "FLW_TGT_HT", kind: Real, default: 8.0, min: 8.0, max: 120.0, unit: "m", mutability: Runtime, doc: "Follow target: height above home (2D) or above the target (3D)" },
+    ParamDef { name: "FLW_TGT_DST", kind: Real, default: 8.0, min: 1.0, max: 100.0, unit: "m", mutability: Runtime, doc: "Follow target: horizontal distance to the target" },
+    ParamDef { name: "FLW_TGT_FA", kind: Real, default: 180.0, min: -180.0, max: 180.0, unit: "deg", mutability: Runtime,
+        doc: "Follow target: angle from the target's course, clockwise: 0 in front, 90 right, 180 behind" },
+    ParamDef { name: "FLW_TGT_RS", kind: Real, default: 0.1, min: 0.0, max: 1.0, unit: "", mutability: Runtime,
+        doc: "Follow target: responsiveness of the target estimate, lower follows changes faster (and filters less noise)" },
+    ParamDef { name: "FLW_TGT_ALT_M", kind: Int, default: 0.0, min: 0.0, max: 2.0, unit: "", mutability: Runtime,
+        doc: "Follow target altitude mode: 0 constant height above home, 1 above terrain (flat here: as 0), 2 track the target's altitude" },
+    ParamDef { name: "FLW_TGT_MAX_VEL", kind: Real, default: 5.0, min: 0.0, max: 20.0, unit: "m/s", mutability: Runtime,
+        doc: "Follow target: largest tangential speed when circling to a new follow angle" },
 ];
 
 /// The px4 profile's defaults where they differ from the course's (`default` above): PX4's own

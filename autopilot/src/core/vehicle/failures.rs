@@ -79,6 +79,10 @@ impl Vehicle {
                 | State::Rtl
                 | State::Land
                 | State::Offboard
+                | State::Posctl
+                | State::Altctl
+                | State::Orbit
+                | State::FollowTarget
         )
     }
 

@@ -19,6 +19,7 @@ pub mod imu;
 pub mod local_position_ned;
 pub mod mission_current;
 pub mod odometry;
+pub mod orbit_execution_status;
 pub mod position_target_local_ned;
 pub mod scaled_imu;
 pub mod scaled_pressure;
@@ -83,6 +84,8 @@ pub struct Snapshot {
     pub gps_ok: bool,
     /// PX4's battery warning level.
     pub battery_level: crate::core::battery_warning::Level,
+    /// The orbit while orbiting.
+    pub orbit: Option<crate::core::vehicle::OrbitStatus>,
 }
 
 impl Snapshot {
@@ -119,6 +122,7 @@ impl Snapshot {
             ground_truth,
             gps_ok: v.failures.position_valid(),
             battery_level: v.battery_level(),
+            orbit: v.orbit_status(),
         }
     }
 
@@ -153,6 +157,7 @@ impl Snapshot {
             ground_truth: None,
             gps_ok: true,
             battery_level: Default::default(),
+            orbit: None,
         }
     }
 
@@ -318,6 +323,13 @@ pub const STREAMS: &[Stream] = &[
         encode: Encode::One(actuator_output_status::encode),
         default_hz: 4.0,
         group: 3,
+    },
+    Stream {
+        id: id_of::<ORBIT_EXECUTION_STATUS_DATA>(),
+        name: orbit_execution_status::NAME,
+        encode: Encode::One(orbit_execution_status::encode),
+        default_hz: 2.0,
+        group: 12,
     },
     Stream {
         id: id_of::<HIL_STATE_QUATERNION_DATA>(),

@@ -72,6 +72,30 @@ fn the_default_table_is_what_the_code_used_before() {
                 action: crate::core::battery_warning::LowBatteryAction::Warning,
             },
         },
+        // PX4's defaults (commander, Sticks, FlightTaskOrbit, FlightTaskAutoFollowTarget).
+        modes: ModesConfig {
+            sticks: StickConfig {
+                deadzone: 0.1,
+                expo_xy: 0.6,
+                expo_z: 0.6,
+                expo_yaw: 0.6,
+                vel_manual_m_s: 10.0,
+                yaw_rate_max_rad_s: 150f64.to_radians(),
+                tilt_max_rad: 35f64.to_radians(),
+                loss_t_s: 0.5,
+                accept_mavlink: true,
+            },
+            manual_loss_action: ManualLossAction::ReturnToLaunch,
+            orbit_radius_max_m: 1000.0,
+            follow: FollowConfig {
+                height_m: 8.0,
+                distance_m: 8.0,
+                angle_rad: std::f64::consts::PI,
+                responsiveness: 0.1,
+                altitude_mode: AltitudeMode::AboveHome,
+                max_tangential_m_s: 5.0,
+            },
+        },
     };
     assert_eq!(c, want);
     assert_eq!(c.controller.switcher.cascade, CascadeConfig::offline());
@@ -149,10 +173,16 @@ fn sentinels_become_options_and_units_are_converted() {
     assert_eq!(off.nmpc.tilt_limit_rad, None);
     let c = with("MPC_TILTMAX_AIR", 45.0).controller;
     assert_eq!(c.tilt_max_rad, Some(std::f64::consts::FRAC_PI_4));
-    assert_eq!(
-        c.switcher.nmpc.tilt_limit_rad,
-        Some(std::f64::consts::FRAC_PI_4)
+    // The NMPC's roll / pitch box inscribed in the tilt cone, with room for the tilt between
+    // its nodes (control::nmpc::PX4_TILT_MARGIN_RAD).
+    let per_axis = crate::control::nmpc::per_axis_tilt_limit_rad(
+        std::f64::consts::FRAC_PI_4 - crate::control::nmpc::PX4_TILT_MARGIN_RAD,
     );
+    assert_eq!(c.switcher.nmpc.tilt_limit_rad, Some(per_axis));
+    assert!(matches!(
+        c.switcher.cascade.envelope,
+        crate::control::Envelope::Px4(e) if e.tilt_max_rad == std::f64::consts::FRAC_PI_4
+    ));
     // MPC_TS reaches both controllers.
     let c = with("MPC_TS", 0.05).controller.switcher;
     assert_eq!((c.cascade.ts_s, c.nmpc.ts_s), (0.05, 0.05));
@@ -239,11 +269,28 @@ fn the_px4_profile_is_pxs_default_envelope() {
     let mut t = ParamTable::with_profile(Profile::Px4);
     t.set("MPC_XY_VEL_MAX", 2.0, false).unwrap();
     assert_eq!(t.config().nav.limits.speed_xy_m_s, 2.0);
-    // Everything else (the controllers' tuning, the failsafes) is the course profile's.
+    // The cascade flies the px4 envelope with PX4's maxima; its seed-subsystem weights and
+    // the failsafes are the course profile's.
     let course = ParamTable::new().config().clone();
     assert_eq!(c.failsafe, course.failsafe);
+    let want = crate::control::EnvelopeConfig {
+        tilt_max_rad: 45f64.to_radians(),
+        vel_xy_max_m_s: 12.0,
+        vel_up_max_m_s: 3.0,
+        vel_down_max_m_s: 1.5,
+        accel_up_max_m_s2: 4.0,
+        accel_down_max_m_s2: 3.0,
+        ..crate::control::EnvelopeConfig::default()
+    };
     assert_eq!(
         c.controller.switcher.cascade,
-        course.controller.switcher.cascade
+        crate::control::CascadeConfig {
+            envelope: crate::control::Envelope::Px4(want),
+            ..course.controller.switcher.cascade.clone()
+        }
+    );
+    assert_eq!(
+        course.controller.switcher.cascade.envelope,
+        crate::control::Envelope::Seed
     );
 }
