@@ -2,7 +2,7 @@
 //! stopped by `GF_ACTION` (hold, or return to the closest rally point), and arming outside the
 //! fence is refused. Judged on the simulated truth.
 
-use autopilot::core::commander::{Denied, State};
+use autopilot::core::commander::State;
 use autopilot::core::geo::LocalOrigin;
 use autopilot::core::geofence::cmd as fence_cmd;
 use autopilot::core::mission::item::{cmd, frame};
@@ -195,29 +195,46 @@ fn return_action_lands_at_the_closest_rally_point() {
     assert!(sim.x[ix::Z] < 0.05);
 }
 
+fn texts_of(notes: Vec<Note>) -> Vec<String> {
+    notes
+        .into_iter()
+        .filter_map(|n| match n {
+            Note::Text(t) => Some(t.text),
+            _ => None,
+        })
+        .collect()
+}
+
 #[test]
-fn arming_is_refused_outside_an_inclusion_fence_unless_gf_action_is_0() {
+fn a_fence_that_home_is_outside_is_dropped_as_px4_does() {
+    // PX4's navigator (geofence.cpp): an uploaded inclusion zone that home does not pass makes
+    // the geofence invalid ("doesn't contain Home position"); the vehicle then arms and flies
+    // without it rather than being kept on the ground by a fence it could never satisfy.
     let mut v = common::vehicle();
     let (mut sim, mut notes) = (Sim::new(), vec![]);
     run_until(&mut v, &mut sim, 0.5, &mut notes, |_, _| false);
     // A fence 100 m east: home is outside it.
     v.store_fence(square_fence(100.0, 10.0)).unwrap();
-    match v.request(Request::Arm) {
-        Err(Denied::PreArm(why)) => assert!(why.contains("outside"), "{why}"),
-        r => panic!("armed outside the fence: {r:?}"),
-    }
-    assert!(!v.armed());
+    let texts = texts_of(v.take_notes());
     assert!(
-        !v.prearm().armable(),
-        "SYS_STATUS / MAVSDK is_armable say so too"
+        texts
+            .iter()
+            .any(|t| t.contains("doesn't contain Home position")),
+        "{texts:?}"
     );
-    // Inside the fence it arms.
-    v.store_fence(square_fence(0.0, 10.0)).unwrap();
+    assert!(
+        v.prearm().armable(),
+        "the dropped zone does not block arming"
+    );
     v.request(Request::Arm).unwrap();
     v.request(Request::Disarm { force: false }).unwrap();
-    // GF_ACTION 0 turns the geofence (and its arming check) off.
-    v.store_fence(square_fence(100.0, 10.0)).unwrap();
-    v.params.set("GF_ACTION", 0.0, false).unwrap();
+    // A fence around home is kept, and the vehicle arms inside it.
+    v.store_fence(square_fence(0.0, 10.0)).unwrap();
+    let texts = texts_of(v.take_notes());
+    assert!(
+        !texts.iter().any(|t| t.contains("Geofence invalid")),
+        "{texts:?}"
+    );
     v.request(Request::Arm).unwrap();
     assert!(v.armed());
 }

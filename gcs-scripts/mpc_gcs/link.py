@@ -133,6 +133,12 @@ class Link:
             self.on_message(msg)
         return msg
 
+    def drain(self, max_s: float = 0.05) -> None:
+        """Handle the messages already queued (at most ``max_s`` of wall time)."""
+        end = time.monotonic() + max_s
+        while time.monotonic() < end and self.recv(0.005) is not None:
+            pass
+
     def wait(
         self,
         what: str,
@@ -248,6 +254,10 @@ class Link:
             wire = struct.unpack("<f", struct.pack("<i", int(value)))[0]
         else:
             wire = value
+        # A changed parameter is announced on every link after its reply, as PX4 does (its
+        # parameter manager sends the reply, then the change to all links): read what is queued
+        # first, so an earlier set's announcement is not taken for this set's reply.
+        self.drain()
         for attempt in range(3):
             self.mav.param_set_send(self.target_system, self.target_component, name.encode(), wire, ptype)
             try:

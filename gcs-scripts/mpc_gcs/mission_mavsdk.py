@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import math
 import sys
 import time
 
@@ -50,6 +51,13 @@ def parse_args(argv=None) -> argparse.Namespace:
         default=900.0,
         help="hard cap in wall-clock seconds, whatever the vehicle clock does (default %(default)s)",
     )
+    p.add_argument(
+        "--as-written",
+        action="store_true",
+        help="fly the mission's coordinates as they are; by default a mission planned more than "
+        "1 km from the vehicle's home (the shipped ones are planned at EPFL, the px4 profile's home "
+        "is PX4's) is flown around the vehicle's home instead, its local offsets kept",
+    )
     p.add_argument("--quiet", action="store_true", help="only the final line")
     return p.parse_args(argv)
 
@@ -62,6 +70,15 @@ async def fly(args: argparse.Namespace) -> int:
     log(f"mission {mission.name}: {len(mission)} items")
     async with Tester(args.url, log=log) as t:
         await t.wait_until_ready()
+        if not getattr(args, "as_written", False):
+            home = await t.home()
+            e, n, _ = mission.home.to_local_enu(home)
+            if math.hypot(e, n) > 1000.0:
+                log(
+                    f"mission planned {math.hypot(e, n) / 1000:.0f} km from the vehicle's home: "
+                    f"flown around it ({home.lat_deg:.6f}, {home.lon_deg:.6f}; --as-written to fly it as planned)"
+                )
+                mission = M.relocate(mission, home)
         if args.takeoff_alt is not None:
             await t.set_takeoff_altitude(args.takeoff_alt)
         await t.upload_mission(mission)

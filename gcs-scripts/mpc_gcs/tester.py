@@ -249,6 +249,13 @@ class Tester:
         self.log("disarmed")
         return t
 
+    async def home(self):
+        """The vehicle's home (HOME_POSITION) as a :class:`mpc_gcs.geo.GeoPoint`."""
+        from .geo import GeoPoint
+
+        h = await self.telemetry.home()
+        return GeoPoint(h.latitude_deg, h.longitude_deg, h.absolute_altitude_m)
+
     async def snapshot(self) -> Snapshot:
         pos = await self.telemetry.position()
         cur, tot = await self.progress()

@@ -102,6 +102,7 @@ def test_signing_set_up_enforced_persisted_and_disabled(sim):
 
         # A replayed signed frame: the first time obeyed, the second refused.
         frame = link.mav.param_set_encode(link.target_system, 1, PARAM.encode(), 5.0, 9).pack(link.mav)
+        link.drain()  # the last set's announcement (PX4 sends a change on every link)
         link.conn.write(frame)
         assert abs(link._param_reply(PARAM, 3.0).value - 5.0) < 1e-6
         assert abs(link.param_set(PARAM, 4.0).value - 4.0) < 1e-6
@@ -273,6 +274,7 @@ def test_a_storm_of_unsigned_junk_signed_and_replayed_frames_changes_nothing(sim
         statustext(link, r"^signing on")
         assert abs(link.param_set(PARAM, 6.0).value - 6.0) < 1e-6
         replay = link.mav.param_set_encode(link.target_system, 1, PARAM.encode(), 1.0, 9).pack(link.mav)
+        link.drain()  # the last set's announcement (PX4 sends a change on every link)
         link.conn.write(replay)  # obeyed once...
         assert abs(link._param_reply(PARAM, 3.0).value - 1.0) < 1e-6
         assert abs(link.param_set(PARAM, 6.0).value - 6.0) < 1e-6
