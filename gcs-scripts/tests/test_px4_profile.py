@@ -22,9 +22,11 @@ from mpc_gcs.tester import Tester
 #: PX4's thresholds that the merged envelope controllers do not meet yet through the real
 #: planner (issue 12 stays open for them). Measured 2026-12-17 on the truth log, cascade / NMPC:
 #: goto peaks at 7.30 / 7.52 m/s for MPC_XY_CRUISE 5; offboard velocity 2 m/s peaks at
-#: 3.52 / 3.51, 5 m/s at 8.36 / 8.65 (all reach > 95 %). The same with either controller points
-#: at the reference: the planner's acceleration steps (no MPC_JERK_AUTO) are faster than this
-#: airframe's roll authority lets the vehicle follow, the position lag builds and is then made up.
+#: 3.04 / 2.90, 5 m/s at 7.40 / 7.70 (3.52 / 3.51 and 8.36 / 8.65 before velocity-only axes were
+#: flown from the vehicle's position, as PX4's velocity control; all reach > 95 %). The same with
+#: either controller points at the reference: its acceleration steps (no MPC_JERK_AUTO /
+#: MPC_JERK_MAX) are faster than this airframe's roll authority lets the vehicle follow, and the
+#: MPC then plans to catch up the reference's positions over its horizon.
 #: strict: a test that starts passing fails here until the mark is removed.
 needs_envelope = pytest.mark.xfail(
     reason="the reference is not jerk-limited: speed overshoot (issue 12, open)", strict=True

@@ -6,6 +6,7 @@ use super::Vehicle;
 use crate::core::modes::{orbit, Activity, Steer};
 use crate::core::nav::stop_at;
 use crate::core::offboard;
+use quad_model::ix;
 
 impl Vehicle {
     /// Advance the reference one period `ts` (not before the first control step) and preview
@@ -37,6 +38,16 @@ impl Vehicle {
         };
         if let Some((sp, lim)) = by_setpoint {
             if started {
+                if let (Steer::Offboard(_), Some(x)) = (steer, self.x.as_ref()) {
+                    // PX4 flies a velocity-only offboard axis as velocity control: the reference
+                    // goes on from where the vehicle is, so a lag behind the ramp is never made
+                    // up as extra speed (a position axis keeps its own reference).
+                    for (i, k) in [ix::X, ix::Y, ix::Z].into_iter().enumerate() {
+                        if sp.pos_enu_m[i].is_none() && sp.vel_enu_m_s[i].is_some() {
+                            p.pos_enu_m[i] = x[k];
+                        }
+                    }
+                }
                 offboard::step_reference(p, &sp, &lim, ground_z, ts);
             }
             offboard::preview_reference(p, &sp, &lim, ground_z, ts, n, &mut self.refs);
