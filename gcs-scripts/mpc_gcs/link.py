@@ -211,17 +211,29 @@ class Link:
     # -- commands ----------------------------------------------------------------------------
 
     def command_long(self, command: int, *params: float, timeout_s: float = 3.0, target_component=None):
-        """Send COMMAND_LONG and return the COMMAND_ACK result (MAV_RESULT)."""
+        """Send COMMAND_LONG and return the COMMAND_ACK result (MAV_RESULT).
+
+        Re-sent with the next ``confirmation`` when no ACK comes (three tries over ``timeout_s``),
+        as the MAVLink command protocol and MAVSDK do: at lockstep speed the telemetry can fill
+        this process's receive buffer while it is busy, and the kernel then drops datagrams, an
+        ACK among them."""
         p = list(params) + [0.0] * (7 - len(params))
         tc = self.target_component if target_component is None else target_component
-        self.mav.command_long_send(self.target_system, tc, command, 0, *p[:7])
-        ack = self.wait_wall(
-            f"COMMAND_ACK for {command}",
-            lambda m: m.command == command,
-            timeout_s,
-            types=["COMMAND_ACK"],
-        )
-        return ack.result
+        tries = 3
+        for confirmation in range(tries):
+            self.mav.command_long_send(self.target_system, tc, command, confirmation, *p[:7])
+            try:
+                ack = self.wait_wall(
+                    f"COMMAND_ACK for {command}",
+                    lambda m: m.command == command,
+                    timeout_s / tries,
+                    types=["COMMAND_ACK"],
+                )
+                return ack.result
+            except LinkError:
+                if confirmation == tries - 1:
+                    raise
+        raise AssertionError("unreachable")
 
     def set_mode_px4(self, main_mode: int, sub_mode: int = 0) -> int:
         return self.command_long(
