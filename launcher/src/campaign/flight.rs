@@ -79,15 +79,17 @@ pub fn mission_items(spec: &Spec) -> Result<Option<Vec<MissionItem>>, String> {
         .transpose()
 }
 
+/// The profile's parameters (the px4 envelope and limits for `px4`), then the controller. The
+/// plant keeps the mission's home: the profile's home does not change a campaign's metrics.
 fn autopilot_args(spec: &Spec, c: Controller) -> Result<Vec<String>, String> {
-    if spec.profile == Profile::Px4 {
-        // The autopilot's --profile option (issue 12) is not in this build yet.
-        return Err(
-            "profile = \"px4\" needs the autopilot's --profile option, not in this build".into(),
-        );
-    }
+    let profile = match spec.profile {
+        Profile::Course => crate::profile::Profile::Course,
+        Profile::Px4 => crate::profile::Profile::Px4,
+    };
+    let mut args = profile.autopilot_args();
     let id = if c == Controller::Nonlinear { 1 } else { 0 };
-    Ok(vec!["--param".into(), format!("MPC_CONTROLLER={id}")])
+    args.extend(["--param".into(), format!("MPC_CONTROLLER={id}")]);
+    Ok(args)
 }
 
 /// Crash on the truth: a fast touchdown or a tilt past [`CRASH_TILT_RAD`].
@@ -295,6 +297,25 @@ mod tests {
         assert!(crash_reason(&hard).unwrap().contains("touchdown"));
         let flip = [sample(0.0, 2.0, false, 0.0), sample(0.01, 2.0, false, 1.2)];
         assert!(crash_reason(&flip).unwrap().contains("tilt"));
+    }
+
+    #[test]
+    fn the_profile_and_the_controller_reach_the_autopilot() {
+        let parse = |extra: &str| {
+            super::super::spec::Spec::parse(
+                &format!("flights = 1\nseed = 1\ncontrollers = [\"linear\"]\n{extra}"),
+                "t",
+            )
+            .unwrap()
+        };
+        let course = autopilot_args(&parse(""), Controller::Linear)
+            .unwrap()
+            .join(" ");
+        assert_eq!(course, "--param SYS_PROFILE=0 --param MPC_CONTROLLER=0");
+        let px4 = autopilot_args(&parse("profile = \"px4\""), Controller::Nonlinear)
+            .unwrap()
+            .join(" ");
+        assert_eq!(px4, "--param SYS_PROFILE=1 --param MPC_CONTROLLER=1");
     }
 
     #[test]

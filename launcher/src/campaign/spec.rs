@@ -14,7 +14,7 @@ pub enum Profile {
     /// The course's tuning (the golden flights).
     #[default]
     Course,
-    /// PX4-like tuning (passed as `--profile px4` once the autopilot has it).
+    /// PX4's envelope and limits (`SYS_PROFILE` 1 for the autopilot).
     Px4,
 }
 
