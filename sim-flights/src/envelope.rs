@@ -198,33 +198,29 @@ pub fn fly(
     horizon: usize,
     periods: usize,
     reference: impl Fn(f64) -> RefPoint,
-    mut control: impl FnMut(f64, &State12, &[RefPoint]) -> Input4,
+    control: impl FnMut(f64, &State12, &[RefPoint]) -> Input4,
 ) -> Vec<Row> {
-    let mut refs = vec![reference(0.0); horizon + 1];
     let sub = (ts_s * crate::RATE_HZ).round().max(1.0) as usize;
-    let mut log = Vec::with_capacity(periods);
-    for step in 0..periods {
-        let now = step as f64 * ts_s;
-        for (k, r) in refs.iter_mut().enumerate() {
-            *r = reference(now + k as f64 * ts_s);
-        }
-        let x = *plant.state();
-        let u = control(now, &x, &refs);
-        let mut tilt = tilt_rad(x[ix::ROLL], x[ix::PITCH]);
+    let hold = |p: &mut Plant, u: &Input4| {
+        let s = p.state();
+        let mut tilt = tilt_rad(s[ix::ROLL], s[ix::PITCH]);
         for _ in 0..sub {
-            plant.step(&u, ts_s / sub as f64);
-            let s = plant.state();
+            p.step(u, ts_s / sub as f64);
+            let s = p.state();
             tilt = tilt.max(tilt_rad(s[ix::ROLL], s[ix::PITCH]));
         }
-        log.push(Row {
-            t_s: now,
-            x,
-            u,
-            reference: refs[0],
-            tilt_max_rad: tilt,
-        });
-    }
-    log
+        tilt
+    };
+    crate::nmpc::fly_holding(plant, ts_s, horizon, periods, reference, control, hold)
+        .into_iter()
+        .map(|(r, tilt_max_rad)| Row {
+            t_s: r.t_s,
+            x: r.x,
+            u: r.u,
+            reference: r.reference,
+            tilt_max_rad,
+        })
+        .collect()
 }
 
 /// What the envelope tests judge in a flight.

@@ -43,8 +43,27 @@ pub fn fly(
     horizon: usize,
     periods: usize,
     reference: impl Fn(f64) -> RefPoint,
-    mut control: impl FnMut(f64, &State12, &[RefPoint]) -> Input4,
+    control: impl FnMut(f64, &State12, &[RefPoint]) -> Input4,
 ) -> Vec<LogRow> {
+    fly_holding(plant, ts_s, horizon, periods, reference, control, |p, u| {
+        p.step(u, ts_s)
+    })
+    .into_iter()
+    .map(|(row, ())| row)
+    .collect()
+}
+
+/// [`fly`] with the period's hold given: `hold(plant, u)` advances the plant over one period
+/// with the command `u` and returns what it observed (e.g. the largest tilt inside the period).
+pub fn fly_holding<T>(
+    plant: &mut Plant,
+    ts_s: f64,
+    horizon: usize,
+    periods: usize,
+    reference: impl Fn(f64) -> RefPoint,
+    mut control: impl FnMut(f64, &State12, &[RefPoint]) -> Input4,
+    mut hold: impl FnMut(&mut Plant, &Input4) -> T,
+) -> Vec<(LogRow, T)> {
     let mut refs = vec![reference(0.0); horizon + 1];
     let mut log = Vec::with_capacity(periods);
     for step in 0..periods {
@@ -54,13 +73,14 @@ pub fn fly(
         }
         let x = *plant.state();
         let u = control(now, &x, &refs);
-        log.push(LogRow {
+        let seen = hold(plant, &u);
+        let row = LogRow {
             t_s: now,
             x,
             u,
             reference: refs[0],
-        });
-        plant.step(&u, ts_s);
+        };
+        log.push((row, seen));
     }
     log
 }
